@@ -18,9 +18,10 @@ Per knee x orientation source x axis estimator: the PCA variance fraction (the p
 the axis's angle from the PCA axis of the same samples (thigh frame A / shank frame B, deg),
 the flexion sign's rule and confidence, the motion classes found, the knee angle's range
 (2-98 %, deg, with the ``auto`` datum) and its zero-mean RMS difference from the PCA angle of
-the same orientation (deg). Written as ``<out>.csv`` / ``<out>.md``; a clone without
-``../shared`` cannot make it, so it is not a published table (README quotes it with this
-command).
+the same orientation (deg), and for ``onboard`` the verdict of the file orientation's check
+against its gyroscope (:mod:`analysis.core.onboard`). Written as ``<out>.csv`` / ``<out>.md``;
+a clone without ``../shared`` cannot make it, so it is not a published table (README quotes it
+with this command).
 """
 
 from __future__ import annotations
@@ -113,8 +114,22 @@ def _row(name, orientation, axis, est, pca) -> dict:
         "range_p98_deg": float(hi),
         "rms0_vs_pca_deg": float(np.sqrt(np.mean((d - d.mean()) ** 2))) if d.size else np.nan,
         "datum_rule": est.datum.rule,
+        "onboard_check": _onboard_check(est.orientation_info.get("onboard_check")),
         "error": "",
     }
+
+
+def _onboard_check(info: dict | None) -> str:
+    """The onboard orientation check's verdicts, thigh / shank (``onboard`` rows only)."""
+    if not info:
+        return ""
+
+    def one(c):
+        return c["verdict"] + (
+            f" {c['rotation_deg']:.0f} deg" if c["verdict"] == "realigned" else ""
+        )
+
+    return f"{one(info['thigh'])} / {one(info['shank'])}"
 
 
 def rows(realdata: Path) -> list[dict]:

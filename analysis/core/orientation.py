@@ -6,7 +6,10 @@ orientation estimation". This module provides the orientation sources that
 :func:`analysis.core.estimate.flexion_from_imus` accepts as ``orientation=``:
 
 * ``"onboard"``: the file's own orientation (``/Processed/<id>/Orientation``, the
-  manufacturer's filter; section 3.3), unchanged.
+  manufacturer's filter; section 3.3), checked against the sensor's gyroscope and
+  accelerometer first (:func:`analysis.core.onboard.check_onboard`: a segment frame stored
+  beside sensor-frame raw signals is realigned, a global frame that is not Z up is rotated,
+  an orientation that does not follow its gyroscope is a warning); unchanged when it passes.
 * ``"vqf-offline"``: VQF's offline (forward-backward, acausal) 9D estimate from the raw
   gyroscope, accelerometer and magnetometer of each sensor (Laidig & Seel 2023, "VQF: Highly
   accurate IMU orientation estimation with bias estimation and magnetic disturbance
@@ -39,6 +42,7 @@ from scipy.spatial.transform import Rotation
 from analysis.core.geometry import geometry_from_accelerometers
 from analysis.core.linalg import gemv, mtv, mv
 from analysis.core.olsson import olsson_axis
+from analysis.core.onboard import check_onboard
 from analysis.core.pca import estimate_axis
 from analysis.core.rotations import quat_wxyz_to_matrix
 from analysis.errors import AxisError, InputError
@@ -55,7 +59,6 @@ __all__ = [
     "heading_offset_from_hinge",
     "refine_heading_with_pca",
     "estimate_orientations",
-    "frame_alignment",
 ]
 
 #: the orientation sources of the measured-IMU path (module docstring)
@@ -345,8 +348,13 @@ def _estimate(thigh, shank, rate_hz, method, heading_window_s, vqf_params, where
         for name, s in (("thigh", thigh), ("shank", shank)):
             if s.quat_wxyz is None:
                 raise InputError(where, f"the {name} sensor has no onboard orientation")
+        chk = check_onboard(thigh, shank, rate_hz)
         return OrientationEstimate(
-            np.asarray(thigh.quat_wxyz, float), np.asarray(shank.quat_wxyz, float), method
+            chk.q_thigh_wxyz,
+            chk.q_shank_wxyz,
+            method,
+            {"onboard_check": chk.info()},
+            chk.notes + chk.warnings,
         )
     if method == "vqf-offline":
         for name, s in (("thigh", thigh), ("shank", shank)):
@@ -450,21 +458,3 @@ def _six_d_heading(thigh, shank, rate_hz, window_s, vqf_params, where) -> Orient
     }
     q_b = rotate_heading(q_b6, heading.delta_rad)
     return OrientationEstimate(q_a, q_b, "vqf6d-heading", info, tuple(warnings))
-
-
-def frame_alignment(v_from: np.ndarray, v_to: np.ndarray) -> np.ndarray:
-    """Constant rotation ``R`` with ``v_to ~ R v_from`` (least squares, Kabsch 1976).
-
-    For two sensors on one rigid body (an IMU and the marker triad on its housing), their
-    body-frame angular velocities differ by the constant mounting rotation: ``R`` maps the
-    IMU frame to the triad frame. ``v_from``, ``v_to`` (N, 3) on the same samples (NaN rows
-    ignored); SVD of ``H = sum v_from v_to^T = U S V^T``, ``R = V diag(1, 1, det(V U^T)) U^T``.
-    Raises InputError when fewer than 3 finite pairs exist.
-    """
-    a, b = np.asarray(v_from, float), np.asarray(v_to, float)
-    ok = np.isfinite(a).all(axis=1) & np.isfinite(b).all(axis=1)
-    if ok.sum() < 3:
-        raise InputError("frame_alignment", f"only {int(ok.sum())} finite vector pairs")
-    u, _, vt = np.linalg.svd(a[ok].T @ b[ok])
-    dfix = np.diag([1.0, 1.0, float(np.sign(np.linalg.det(vt.T @ u.T)))])
-    return vt.T @ dfix @ u.T

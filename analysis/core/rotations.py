@@ -28,6 +28,7 @@ __all__ = [
     "skew",
     "body_angular_velocity",
     "triad_frame",
+    "frame_alignment",
 ]
 
 
@@ -212,3 +213,21 @@ def circular_median_deg(x) -> float:
         return float("nan")
     ref = float(x[np.argmin(np.abs(wrap_deg(x - np.median(x))))])
     return float(wrap_deg(ref + np.median(wrap_deg(x - ref))))
+
+
+def frame_alignment(v_from: np.ndarray, v_to: np.ndarray) -> np.ndarray:
+    """Constant rotation ``R`` with ``v_to ~ R v_from`` (least squares, Kabsch 1976).
+
+    For two sensors on one rigid body (an IMU and the marker triad on its housing), their
+    body-frame angular velocities differ by the constant mounting rotation: ``R`` maps the
+    IMU frame to the triad frame. ``v_from``, ``v_to`` (N, 3) on the same samples (NaN rows
+    ignored); SVD of ``H = sum v_from v_to^T = U S V^T``, ``R = V diag(1, 1, det(V U^T)) U^T``.
+    Raises ValueError when fewer than 3 finite pairs exist.
+    """
+    a, b = np.asarray(v_from, float), np.asarray(v_to, float)
+    ok = np.isfinite(a).all(axis=1) & np.isfinite(b).all(axis=1)
+    if ok.sum() < 3:
+        raise ValueError(f"frame_alignment: only {int(ok.sum())} finite vector pairs")
+    u, _, vt = np.linalg.svd(a[ok].T @ b[ok])
+    dfix = np.diag([1.0, 1.0, float(np.sign(np.linalg.det(vt.T @ u.T)))])
+    return vt.T @ dfix @ u.T

@@ -16,7 +16,6 @@ from analysis.core.imu import ImuSeries
 from analysis.core.orientation import (
     ORIENTATIONS,
     estimate_orientations,
-    frame_alignment,
     gyro_interval_mean,
     heading_offset_from_hinge,
     rotate_heading,
@@ -101,16 +100,6 @@ def test_heading_follows_a_slow_drift(hinge):
     inner = (t > 3) & (t < t[-1] - 3)
     err = np.degrees(np.angle(np.exp(1j * (h.delta_rad + drift))))
     assert np.abs(err[inner]).max() < 0.2
-
-
-def test_frame_alignment_recovers_a_mounting_rotation():
-    rng = np.random.default_rng(5)
-    r = Rotation.from_rotvec([0.3, -1.2, 2.0]).as_matrix()
-    v = rng.standard_normal((200, 3))
-    w = v @ r.T + rng.normal(0, 1e-3, v.shape)
-    np.testing.assert_allclose(frame_alignment(v, w), r, atol=1e-3)
-    with pytest.raises(InputError):
-        frame_alignment(np.full((5, 3), np.nan), w[:5])
 
 
 def test_bad_inputs_give_one_line_errors(hinge):
