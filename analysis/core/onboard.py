@@ -17,9 +17,10 @@ frame, and the global frame must be Z up for the vertical, the motion classes an
    constant rotation ``C`` with ``w_q ~ C g`` (:func:`analysis.core.rotations.frame_alignment`,
    Kabsch 1976) is fitted at the sample offsets -1 to +1 in half samples (an exporter's
    orientation may lag its raw samples), and the residuals are relative to the gyroscope's
-   RMS. ``C`` within :data:`MAX_SAME_FRAME_DEG` of identity with a residual up to
-   :data:`MAX_RESIDUAL_FRACTION`: one frame, nothing done. A larger ``C`` that brings the
-   residual under that bound, with rotation about more than one axis (:data:`MIN_SPREAD`):
+   RMS. A residual up to :data:`MAX_RESIDUAL_FRACTION` without ``C``, and a ``C`` within
+   :data:`MAX_SAME_FRAME_DEG` of identity or gaining less than :data:`MIN_GAIN`: one frame,
+   nothing done. A larger ``C`` that gains at least that and brings the residual under the
+   bound, with rotation about more than one axis (:data:`MIN_SPREAD`):
    the orientation is taken of the sensor frame as ``D_G_S = D_G_O C`` (realigned, said in a
    note). Without that spread ``C`` is not determined about the dominant axis (undetermined:
    a warning, nothing changed). Otherwise the orientation does not follow the gyroscope: a
@@ -56,6 +57,7 @@ __all__ = [
     "MAX_RESIDUAL_FRACTION",
     "MAX_SAME_FRAME_DEG",
     "MIN_SPREAD",
+    "MIN_GAIN",
     "MIN_GYRO_RMS_RAD_S",
     "MAX_UP_TILT_DEG",
     "MAX_UP_DISAGREEMENT_DEG",
@@ -74,6 +76,9 @@ __all__ = [
 MAX_RESIDUAL_FRACTION = 0.2
 #: a fitted ``C`` this close to identity is one frame (deg; the same files give 0.0-0.5 deg)
 MAX_SAME_FRAME_DEG = 5.0
+#: a fitted ``C`` must lower the residual by this much (fraction of the gyroscope RMS) to be
+#: taken: about a weakly excited axis a noisy fit can turn far without changing the residual
+MIN_GAIN = 0.05
 #: second over first eigenvalue of the gyroscope's second moment below which ``C`` is not
 #: determined about the dominant rotation axis (a pendulum, a hinge test rig)
 MIN_SPREAD = 0.005
@@ -207,11 +212,12 @@ def check_frame(
     rot = float(np.degrees(Rotation.from_matrix(c).magnitude()))
     ev = np.linalg.eigvalsh(g[ok].T @ g[ok])
     spread = float(ev[1] / ev[2]) if ev[2] > 0 else 0.0
-    if rot <= MAX_SAME_FRAME_DEG and plain <= MAX_RESIDUAL_FRACTION:
+    small = rot <= MAX_SAME_FRAME_DEG or plain - aligned < MIN_GAIN
+    if plain <= MAX_RESIDUAL_FRACTION and small:
         verdict, c = "same frame", np.eye(3)
-    elif aligned <= MAX_RESIDUAL_FRACTION and spread >= MIN_SPREAD:
+    elif aligned <= MAX_RESIDUAL_FRACTION and spread >= MIN_SPREAD and not small:
         verdict = "realigned"
-    elif aligned <= MAX_RESIDUAL_FRACTION:
+    elif aligned <= MAX_RESIDUAL_FRACTION and not small:
         verdict, c = "undetermined", np.eye(3)
     else:
         verdict, c = "does not follow the gyroscope", np.eye(3)

@@ -24,7 +24,12 @@ from analysis.core.onboard import (
     check_frame,
     check_onboard,
 )
-from analysis.core.rotations import frame_alignment, matrix_to_quat_wxyz, quat_wxyz_to_matrix
+from analysis.core.rotations import (
+    body_angular_velocity,
+    frame_alignment,
+    matrix_to_quat_wxyz,
+    quat_wxyz_to_matrix,
+)
 from analysis.io.imu import read_imu
 from tests.synthetic import RATE_HZ, raw_hinge
 
@@ -232,3 +237,32 @@ def test_realdata_opensim_files_are_one_frame():
         assert (chk.thigh.verdict, chk.shank.verdict) == ("same frame", "same frame")
         assert chk.notes == () and chk.warnings == ()
         assert np.array_equal(chk.q_thigh_wxyz, pa.quat_wxyz)
+
+
+def test_a_small_segment_rotation_is_realigned(hinge):
+    a, b = hinge
+    fa = _segment_frame(a, Rotation.from_rotvec([0.0, 0.0, np.radians(10.0)]).as_matrix())
+    chk = check_onboard(fa, b, RATE_HZ)
+    assert chk.thigh.verdict == "realigned"
+    assert chk.thigh.rotation_deg == pytest.approx(10.0, abs=0.5)
+    assert np.percentile(_angle_deg(chk.q_thigh_wxyz, a.quat_wxyz), 99) < 0.5
+
+
+def test_a_rotation_that_gains_nothing_is_not_taken_for_a_frame(monkeypatch):
+    """Motion about one axis (Y) with gyroscope noise: a fitted rotation about that axis
+    changes nothing the data can see (here forced to 30 deg, as a degenerate fit may return),
+    so a consistent file stays as it is rather than being "realigned" by it."""
+    import analysis.core.onboard as onboard
+
+    rng = np.random.default_rng(2)
+    n = 4000
+    t = np.arange(n) / RATE_HZ
+    rot = Rotation.from_rotvec(np.outer(0.8 * np.sin(2 * np.pi * 0.9 * t), [0.0, 1.0, 0.0]))
+    gyro = body_angular_velocity(rot.as_matrix(), RATE_HZ) + rng.normal(0, 0.3, (n, 3))
+    about_y = Rotation.from_rotvec([0.0, np.radians(30.0), 0.0]).as_matrix()
+    monkeypatch.setattr(onboard, "frame_alignment", lambda v_from, v_to: about_y)
+    fc = check_frame(t, rot.as_quat(scalar_first=True), gyro, RATE_HZ)
+    assert fc.rotation_deg == pytest.approx(30.0)
+    assert fc.spread > onboard.MIN_SPREAD and fc.residual_fraction < MAX_RESIDUAL_FRACTION
+    assert fc.verdict == "same frame"
+    np.testing.assert_array_equal(fc.c_o_s, np.eye(3))
