@@ -9,9 +9,15 @@ notes). An analog channel is an IMU channel when its label is (case-insensitive)
 with ``<sep>`` one or more of space ``. _ : - / |``; ``<quantity>`` ``ACC``, ``ACCEL``,
 ``ACCELERATION``, ``ACCELEROMETER``, ``ACCEL SENSOR``, ``GYRO``, ``GYR``, ``GYROSCOPE``,
 ``ANGULAR VELOCITY``, ``MAG``, ``MAGNETOMETER``, ``MAGNETIC FIELD``; ``<axis>`` ``X``, ``Y``
-or ``Z``; an optional channel number after the axis (``R_Thigh: ACC.X 1``) and unit in
+or ``Z``, or ``Pitch``, ``Roll``, ``Yaw``, read as X, Y, Z in that order (Delsys Trigno IM
+sensors through Vicon Nexus: ``DelsysTrignoBase 1: Sensor 9IM ACC Pitch``; Delsys does not
+say which axis each word is, so the reader checks from the signals that the frame so read is
+right-handed, :mod:`analysis.core.handedness`, reverses its Z axis when the signals show a
+mirror, and says which in a reading note); an optional
+channel number after the axis (``R_Thigh: ACC.X 1``) and unit in
 parentheses. An ``IM`` word before the quantity (Delsys Trigno IM sensors: ``L_VL IM ACC
-X``) is not part of the sensor name. The sensor is named by ``<sensor>`` with separators
+X``, or ``Sensor 9IM ACC Pitch`` straight after the sensor's number) is not part of the sensor
+name. The sensor is named by ``<sensor>`` with separators
 trimmed (``R_Thigh``, ``Sensor 1``, ``RT Thigh``), or by ``<n>`` when the label starts with
 the quantity (``ACC X 3`` -> ``3``), else ``imu``. Examples: ``R_Thigh ACC X``,
 ``R_Thigh_GYRO_Y``, ``R_Thigh: ACC.X 1``, ``Sensor 3 IM GYRO Z``, ``RT Thigh Accel Sensor X
@@ -45,6 +51,7 @@ from pathlib import Path
 
 import numpy as np
 
+from analysis.core.handedness import MIRROR, check_handedness
 from analysis.core.imu import ImuSeries
 from analysis.errors import InputError
 from analysis.io._common import MarkerData, SensorKey, imu_unit_factor, resolve_sensor
@@ -57,11 +64,15 @@ _QTY = (
     r"(?P<qty>acc(?:el(?:eration|erometer)?)?(?:[\s_]*sensor)?|gyro(?:scope)?|gyr"
     r"|angular[\s_]*velocity|mag(?:netometer|netic[\s_]*field)?)"
 )
+_AXIS = r"(?P<axis>[xyz]|pitch|roll|yaw)"
 _LABEL = re.compile(
-    rf"^(?P<name>(?:.*{_SEP})?){_QTY}{_SEP}*(?P<axis>[xyz])(?:{_SEP}*(?P<num>\d+))?"
-    r"(?:\s*\((?P<unit>[^)]*)\))?\s*$",
+    rf"^(?P<name>(?:.*{_SEP})?){_QTY}{_SEP}*{_AXIS}"
+    rf"(?:{_SEP}*(?P<num>\d+))?(?:\s*\((?P<unit>[^)]*)\))?\s*$",
     flags=re.IGNORECASE,
 )
+#: Delsys Trigno IM sensors name their axes Pitch, Roll, Yaw (``IM ACC Pitch``): read as X, Y,
+#: Z in the order Delsys lists them (module docstring)
+_PRY = {"pitch": 0, "roll": 1, "yaw": 2}
 _KIND = {"acc": "acc", "gyr": "gyro", "ang": "gyro", "mag": "mag"}
 
 
@@ -82,10 +93,13 @@ def _parse(label: str) -> tuple[str, str, int, str] | None:
     if m is None:
         return None
     name = re.sub(rf"{_SEP}+$", "", m["name"])
-    name = re.sub(rf"(?:^|{_SEP}+)IM$", "", name, flags=re.IGNORECASE)
+    name = re.sub(rf"(?:^|{_SEP}+|(?<=\d))IM$", "", name, flags=re.IGNORECASE)
+    name = re.sub(rf"{_SEP}+$", "", name)
     if not name:
         name = m["num"] or "imu"
-    return name, _KIND[m["qty"][:3].lower()], "xyz".index(m["axis"].lower()), m["unit"] or ""
+    ax = m["axis"].lower()
+    axis = _PRY[ax] if ax in _PRY else "xyz".index(ax)
+    return name, _KIND[m["qty"][:3].lower()], axis, m["unit"] or ""
 
 
 def c3d_imu_channels(md: MarkerData) -> dict[str, dict[str, list[str]]]:
@@ -150,7 +164,7 @@ def read_c3d_imu(
     or without a unit, or an unknown name."""
     p = Path(path)
     md = read_c3d(p) if marker_data is None else marker_data
-    if notes is not None:
+    if notes is not None and marker_data is None:  # a caller with the reading has its notes
         notes.extend(md.notes)
     chans = c3d_imu_channels(md)
     if not chans:
@@ -158,14 +172,57 @@ def read_c3d_imu(
         raise InputError(
             p, f"no IMU channels (e.g. 'R_Thigh ACC X') among the analog channels: {listed}"
         )
-    keys = [SensorKey(name, name) for name in chans]
+    keys = [SensorKey(name, name, _aliases(name)) for name in chans]
     chosen = list(chans) if names is None else list(dict.fromkeys(names))
     t = md.analog_time_s
     out = {}
     for want in chosen:
         name = keys[resolve_sensor(p, keys, want)].name
         sigs = {sig: _signal(md, sig, labels) for sig, labels in chans[name].items()}
+        pry = [lab for labs in chans[name].values() for lab in labs if _pry_label(lab)]
+        if pry:
+            sigs = _unnamed_axes(f"{p}:{name}", pry[0], sigs, float(md.analog_rate_hz), notes)
         out[want] = C3dImuSensor(
             c3d_imu_series(t, sigs), name, float(md.analog_rate_hz), chans[name]
         )
     return out
+
+
+def _aliases(name: str) -> tuple[str, ...]:
+    """A device-prefixed sensor name also answers to its last part
+    (``DelsysTrignoBase 1: Sensor 9`` -> ``Sensor 9``; unique or an error, as every alias)."""
+    short = name.rsplit(":", 1)[-1].strip()
+    return (short,) if short and short != name else ()
+
+
+def _pry_label(label: str) -> bool:
+    """Whether a channel label names its axis Pitch, Roll or Yaw."""
+    m = _LABEL.match(label)
+    return m is not None and m["axis"].lower() in _PRY
+
+
+def _unnamed_axes(where: str, label: str, sigs: dict, rate_hz: float, notes) -> dict:
+    """Pitch / Roll / Yaw channels read as X, Y, Z say nothing of the frame's handedness: the
+    signals choose between that reading and its mirror (:mod:`analysis.core.handedness`;
+    the mirror's Z components reversed), and a note says which and how sure."""
+    head = f"{where}: axes named Pitch, Roll, Yaw ({label}, ...) read as X, Y, Z in that order"
+    if "acc" not in sigs or "gyro" not in sigs:
+        chk, said = None, "no accelerometer and gyroscope to check that frame's handedness"
+    else:
+        chk = check_handedness(sigs["acc"], sigs["gyro"], rate_hz)
+        said = {
+            "right-handed": "a right-handed frame, as the signals show",
+            "mirrored": "then mirrored (Z reversed): the signals show that reading is a mirror",
+            "undecided": "the signals do not show whether that frame is right-handed: kept, "
+            "unchecked",
+            "not checked": "too little rotation to check that frame's handedness: kept, unchecked",
+        }[chk.verdict]
+    if chk is not None and np.isfinite(chk.ratio):
+        said += (
+            f" (gravity prediction error {chk.error_deg:.1f} vs {chk.mirrored_error_deg:.1f} deg)"
+        )
+    if notes is not None:
+        notes.append(f"{head}, {said}")
+    if chk is not None and chk.verdict == "mirrored":
+        return {k: v * MIRROR for k, v in sigs.items()}
+    return sigs

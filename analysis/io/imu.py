@@ -216,7 +216,7 @@ def _c3d(p: Path, names, notes, columns) -> tuple[dict, dict, str]:
     notes.extend(md.notes)
     clock = "C3D analog clock (t = 0 s at the first frame)"
     if columns is None:
-        got = read_c3d_imu(p, names, marker_data=md)
+        got = read_c3d_imu(p, names, notes=notes, marker_data=md)
         info = {n: ImuSensorInfo(s.name, s.name, s.rate_hz, "c3d", str(p)) for n, s in got.items()}
         return {n: s.series for n, s in got.items()}, info, clock
     return _c3d_with_map(p, md, names, notes, columns) + (clock,)

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from imu_corpus import truth
 
+from analysis.core.imu import ImuSeries
 from analysis.errors import InputError
 from analysis.io.c3d import read_c3d, write_c3d
 from analysis.io.c3d_imu import read_c3d_imu
@@ -186,3 +187,69 @@ def test_no_imu_channels_and_unknown_sensor(tmp_path):
         InputError, match=r"trial.c3d:L_Thigh: sensor not found; available: R_Thigh, R_Shank"
     ):
         read_imu(f, ["L_Thigh"])
+
+
+# ------------------------------------------- Delsys Trigno IM through Nexus: Pitch / Roll / Yaw
+#: proper (P_SWAP @ signal) and improper readings of a right-handed sensor frame's X, Y, Z as
+#: the file's Pitch, Roll, Yaw channels: as is, and with X and Y swapped (a mirror)
+READINGS = {"as_xyz": np.eye(3), "x_y_swapped": np.array([[0, 1, 0], [1, 0, 0], [0, 0, 1.0]])}
+
+
+def _write_trigno(tmp_path, reading, series):
+    """A Nexus C3D with Delsys Trigno IM channels ``DelsysTrignoBase 1: Sensor <n>IM ACC
+    Pitch`` ... of ``series`` {n: ImuSeries} (100 Hz), the sensor's X, Y, Z written through
+    ``READINGS[reading]`` as Pitch, Roll, Yaw; g, deg/s, uT."""
+    perm = READINGS[reading]
+    analog, unit_of = {}, {}
+    for n, s in series.items():
+        for q, unit, x in (("ACC", "g", s.acc_m_s2), ("GYR", "deg/s", s.gyro_rad_s),
+                           ("MAG", "uT", s.mag_ut)):  # fmt: skip
+            y = x @ perm.T
+            for k, a in enumerate(("Pitch", "Roll", "Yaw")):
+                lab = f"DelsysTrignoBase 1: Sensor {n}IM {q} {a}"
+                analog[lab], unit_of[lab] = y[:, k] * TO_UNIT[unit], unit
+    analog["DelsysTrignoBase 1: Sensor 9EMG 9"], unit_of["DelsysTrignoBase 1: Sensor 9EMG 9"] = (
+        np.zeros(next(iter(series.values())).n_samples), "V")  # fmt: skip
+    nf = next(iter(series.values())).n_samples
+    pts = np.random.default_rng(0).normal(size=(nf, 2, 3)) * 100
+    return write_c3d(tmp_path / f"trigno_{reading}.c3d", ["M1", "M2"], pts, 100.0,
+                     analog=analog, analog_rate_hz=100.0, analog_units=unit_of)  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def hinge_imus():
+    from tests.synthetic import raw_hinge
+
+    _, imu, _ = raw_hinge(duration_s=30.0)
+    return {9: imu["thigh"], 10: imu["shank"]}
+
+
+@pytest.mark.parametrize("reading", sorted(READINGS))
+def test_trigno_pitch_roll_yaw_channels_are_read_right_handed(tmp_path, hinge_imus, reading):
+    """Real Nexus exports of Trigno IM sensors name the axes Pitch, Roll, Yaw, which says
+    nothing of the frame's handedness: read as X, Y, Z, and mirrored back when the signals
+    show that reading is a mirror. Either way the result is a rotation of the true frame."""
+    f = _write_trigno(tmp_path, reading, hinge_imus)
+    rec = read_imu(f)
+    assert rec.names == ["DelsysTrignoBase 1: Sensor 9", "DelsysTrignoBase 1: Sensor 10"]
+    assert read_imu(f, ["Sensor 10"]).names == ["Sensor 10"]  # the device prefix may be left out
+    want = np.diag([1.0, 1.0, -1.0]) @ READINGS[reading] if reading != "as_xyz" else np.eye(3)
+    assert np.linalg.det(want) > 0
+    for n, truth_s in hinge_imus.items():
+        s = rec[f"DelsysTrignoBase 1: Sensor {n}"]
+        for ours, x in ((s.acc_m_s2, truth_s.acc_m_s2), (s.gyro_rad_s, truth_s.gyro_rad_s),
+                        (s.mag_ut, truth_s.mag_ut)):  # fmt: skip
+            np.testing.assert_allclose(ours, x @ want.T, rtol=1e-6, atol=1e-5 * np.abs(x).max())
+    said = "a right-handed frame, as the signals show" if reading == "as_xyz" else "then mirrored"
+    assert sum(said in n for n in rec.notes) == 2, rec.notes
+
+
+def test_trigno_channels_without_rotation_are_kept_and_said_unchecked(tmp_path):
+    """Signals that do not show the frame (no motion) keep the X, Y, Z reading, and say so."""
+    n = 400
+    still = ImuSeries(np.arange(n) / 100.0, None, np.zeros((n, 3)),
+                      np.tile([0.0, 0.0, G], (n, 1)), np.tile([20.0, 0.0, -40.0], (n, 1)))  # fmt: skip
+    f = _write_trigno(tmp_path, "as_xyz", {9: still, 10: still})
+    rec = read_imu(f, ["Sensor 9"])
+    np.testing.assert_allclose(rec["Sensor 9"].acc_m_s2[:, 2], G, rtol=1e-6)
+    assert any("too little rotation" in n and "kept, unchecked" in n for n in rec.notes)
