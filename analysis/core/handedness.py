@@ -93,15 +93,6 @@ class HandednessCheck:
     ratio: float = float("nan")
     windows: int = 0
 
-    def info(self) -> dict:
-        """JSON-serialisable figures for a sidecar."""
-        return {
-            "verdict": self.verdict,
-            "error_deg": round(self.error_deg, 2),
-            "mirrored_error_deg": round(self.mirrored_error_deg, 2),
-            "windows": self.windows,
-        }
-
 
 def _median_error_deg(u: np.ndarray, ok_u: np.ndarray, w: np.ndarray, rate_hz: float):
     """Median angle (deg) between each window's predicted and observed end direction, and the

@@ -123,14 +123,20 @@ class FrameCheck:
     spread: float = float("nan")
 
     def info(self) -> dict:
-        """The figures as JSON-serialisable numbers (rounded for a sidecar)."""
+        """The figures as JSON-serialisable numbers (rounded for a sidecar; None when not
+        checked)."""
         return {
             "verdict": self.verdict,
-            "rotation_deg": round(self.rotation_deg, 2),
-            "residual_fraction": round(self.residual_fraction, 4),
-            "aligned_fraction": round(self.aligned_fraction, 4),
-            "offset_samples": self.offset_samples,
+            "rotation_deg": _num(self.rotation_deg, 2),
+            "residual_fraction": _num(self.residual_fraction, 4),
+            "aligned_fraction": _num(self.aligned_fraction, 4),
+            "offset_samples": _num(self.offset_samples, 1),
         }
+
+
+def _num(x: float, digits: int) -> float | None:
+    """``x`` rounded, or None when it is not a finite number (strict JSON has no NaN)."""
+    return round(float(x), digits) if np.isfinite(x) else None
 
 
 @dataclass(frozen=True)
@@ -157,7 +163,7 @@ class OnboardCheck:
         return {
             "thigh": self.thigh.info(),
             "shank": self.shank.info(),
-            **{k: round(v, 2) for k, v in self.up.items()},
+            **{k: _num(v, 2) for k, v in self.up.items()},
         }
 
 

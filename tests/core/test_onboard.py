@@ -266,3 +266,14 @@ def test_a_rotation_that_gains_nothing_is_not_taken_for_a_frame(monkeypatch):
     assert fc.spread > onboard.MIN_SPREAD and fc.residual_fraction < MAX_RESIDUAL_FRACTION
     assert fc.verdict == "same frame"
     np.testing.assert_array_equal(fc.c_o_s, np.eye(3))
+
+
+def test_the_sidecar_figures_are_strict_json(hinge):
+    """A check that was not made gives None, not NaN (strict JSON has no NaN)."""
+    import json
+
+    a, b = hinge
+    still = replace(a, gyro_rad_s=1e-3 * a.gyro_rad_s)
+    info = check_onboard(still, b, RATE_HZ).info()
+    assert info["thigh"]["verdict"] == "not checked" and info["thigh"]["rotation_deg"] is None
+    json.dumps(info, allow_nan=False)
