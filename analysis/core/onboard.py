@@ -200,7 +200,10 @@ def check_frame(
 ) -> FrameCheck:
     """Step 1 of the module docstring for one sensor: the file's (N, 4) scalar-first
     quaternions (to the global frame) and the (N, 3) body-frame gyroscope (rad/s) at the (N,)
-    sample times ``time_s`` (s) of a clock at ``rate_hz`` (samples next to a gap are left out)."""
+    sample times ``time_s`` (s) of a clock at ``rate_hz`` (samples next to a gap are left out;
+    no gyroscope: not checked)."""
+    if gyro_rad_s is None:
+        return FrameCheck("not checked", np.eye(3))
     w_q = body_angular_velocity(quat_wxyz_to_matrix(np.asarray(quat_wxyz, float)), rate_hz)
     w_q = _off_gaps(w_q, time_s, rate_hz)
     g = np.asarray(gyro_rad_s, float)

@@ -277,3 +277,8 @@ def test_the_sidecar_figures_are_strict_json(hinge):
     info = check_onboard(still, b, RATE_HZ).info()
     assert info["thigh"]["verdict"] == "not checked" and info["thigh"]["rotation_deg"] is None
     json.dumps(info, allow_nan=False)
+
+
+def test_no_gyroscope_is_not_checked(hinge):
+    a, _ = hinge
+    assert check_frame(a.time_s, a.quat_wxyz, None, RATE_HZ).verdict == "not checked"
