@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import argparse
 import ast
+import functools
 import json
 import sys
 from collections.abc import Iterable
@@ -148,6 +149,34 @@ def import_graph(root: str | Path = ".", module_level: bool = True) -> dict[str,
     return graph
 
 
+def _source_tree(path: Path, where: str) -> ast.AST:
+    """The parsed source of a module file, parsed once per process and file version: one
+    ``deps.mk`` takes some 40 closures over the same ~100 files (a file edited meanwhile has
+    another modification time or size, so it is parsed again)."""
+    st = path.stat()
+    return _cached_tree(str(path), st.st_mtime_ns, st.st_size, where)
+
+
+def _module_imports(root: Path, rel: Path, name: str, is_pkg: bool) -> frozenset[str]:
+    """:func:`imported_modules` of a module file (any nesting), once per process and file
+    version, like :func:`_source_tree`."""
+    st = (root / rel).stat()
+    return _cached_imports(str(root), rel.as_posix(), st.st_mtime_ns, st.st_size, name, is_pkg)
+
+
+@functools.lru_cache(maxsize=4096)
+def _cached_imports(
+    root: str, rel: str, _mtime_ns: int, _size: int, name: str, is_pkg: bool
+) -> frozenset[str]:
+    tree = _source_tree(Path(root) / rel, rel)
+    return frozenset(imported_modules(tree, name, root, rel, is_pkg))
+
+
+@functools.lru_cache(maxsize=4096)
+def _cached_tree(path: str, _mtime_ns: int, _size: int, where: str) -> ast.AST:
+    return _parse(Path(path), Path(path).read_text(encoding="utf-8"), where)
+
+
 def _parse(path: Path, text: str, where: str, first_line: int = 1) -> ast.AST:
     try:
         return ast.parse(text, filename=str(path))
@@ -201,9 +230,8 @@ def closure(entries: Iterable[str], root: str | Path) -> set[str]:
         if rel is None:  # a parent of a checked module always exists
             continue
         is_pkg = rel.name == "__init__.py"
-        tree = _parse(root / rel, (root / rel).read_text(encoding="utf-8"), rel.as_posix())
         todo.extend(_ancestors(name))
-        todo.extend(imported_modules(tree, name, root, rel.as_posix(), is_pkg) - seen)
+        todo.extend(_module_imports(root, rel, name, is_pkg) - seen)
     return seen
 
 
@@ -249,7 +277,7 @@ def _files(modules: set[str], root: Path) -> list[str]:
     for m in modules:
         rel = module_file(m, root)
         out.add(rel.as_posix())
-        tree = ast.parse((root / rel).read_text(encoding="utf-8"))
+        tree = _source_tree(root / rel, rel.as_posix())
         for pattern in declared_data_files(tree):
             out |= {q.relative_to(root).as_posix() for q in root.glob(pattern) if q.is_file()}
     return sorted(out)

@@ -66,6 +66,16 @@ def test_closure_follows_imports_packages_and_function_local_imports(pkg):
     ]
 
 
+def test_an_edited_module_is_read_again_in_the_same_process(pkg):
+    """Parses are kept per file version (modification time and size), so an edit between two
+    closures of one process is seen."""
+    before = deps.run_module_files("analysis.a.x", pkg)
+    assert "analysis/unused.py" not in before
+    (pkg / "analysis/a/y.py").write_text("import analysis.unused\n", encoding="utf-8")
+    after = deps.run_module_files("analysis.a.x", pkg)
+    assert "analysis/unused.py" in after and "analysis/b/z.py" not in after
+
+
 def test_relative_imports_resolve(pkg):
     files = deps.run_module_files("analysis.a.rel", pkg)
     assert "analysis/a/y.py" in files and "analysis/b/z.py" in files
