@@ -43,6 +43,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from analysis.core.filtering import butter_zero_phase_sos, lowpass_runs
+from analysis.core.vertical import G_M_S2
 
 __all__ = [
     "WINDOW_S",
@@ -75,7 +76,6 @@ CHECK_RATE_HZ = 100.0
 DECISIVE_RATIO = 0.75
 #: the relabelling that makes a mirrored reading right-handed (applied to every vector signal)
 MIRROR = np.array([1.0, 1.0, -1.0])
-G_M_S2 = 9.80665
 
 
 @dataclass(frozen=True)

@@ -52,6 +52,7 @@ from analysis.core.rotations import (
     matrix_to_quat_wxyz,
     quat_wxyz_to_matrix,
 )
+from analysis.core.vertical import G_M_S2
 
 __all__ = [
     "MAX_RESIDUAL_FRACTION",
@@ -96,7 +97,6 @@ UP_MAGNITUDE_RANGE = (0.8, 1.2)
 #: Y-up or X-up lab; a measured up within :data:`MAX_UP_AXIS_DEG` of one is snapped to it
 _AXES = np.vstack([np.eye(3), -np.eye(3)])
 MAX_UP_AXIS_DEG = 20.0
-G_M_S2 = 9.80665
 #: sample offsets (in samples) of the gyroscope tried against the orientation's rate
 _OFFSETS = (-1.0, -0.5, 0.0, 0.5, 1.0)
 
@@ -202,10 +202,16 @@ def check_frame(
     quaternions (to the global frame) and the (N, 3) body-frame gyroscope (rad/s) at the (N,)
     sample times ``time_s`` (s) of a clock at ``rate_hz`` (samples next to a gap are left out;
     no gyroscope: not checked)."""
+    d_g_o = quat_wxyz_to_matrix(np.asarray(quat_wxyz, float))
+    return _frame_fit(time_s, d_g_o, gyro_rad_s, rate_hz)
+
+
+def _frame_fit(time_s, d_g_o: np.ndarray, gyro_rad_s, rate_hz: float) -> FrameCheck:
+    """:func:`check_frame` on the orientation as (N, 3, 3) matrices (converted once by the
+    caller)."""
     if gyro_rad_s is None:
         return FrameCheck("not checked", np.eye(3))
-    w_q = body_angular_velocity(quat_wxyz_to_matrix(np.asarray(quat_wxyz, float)), rate_hz)
-    w_q = _off_gaps(w_q, time_s, rate_hz)
+    w_q = _off_gaps(body_angular_velocity(d_g_o, rate_hz), time_s, rate_hz)
     g = np.asarray(gyro_rad_s, float)
     ok = np.isfinite(w_q).all(axis=1) & np.isfinite(g).all(axis=1)
     scale = _rms(g[ok])
@@ -298,8 +304,9 @@ def check_onboard(thigh, shank, rate_hz: float) -> OnboardCheck:
     on one uniform clock at ``rate_hz`` (paired samples)."""
     checks, mats, notes, warns = [], [], [], []
     for name, s in (("thigh", thigh), ("shank", shank)):
-        fc = check_frame(s.time_s, s.quat_wxyz, s.gyro_rad_s, rate_hz)
-        d = quat_wxyz_to_matrix(np.asarray(s.quat_wxyz, float)) @ fc.c_o_s
+        d_file = quat_wxyz_to_matrix(np.asarray(s.quat_wxyz, float))
+        fc = _frame_fit(s.time_s, d_file, s.gyro_rad_s, rate_hz)
+        d = d_file @ fc.c_o_s
         if fc.verdict == "realigned":
             notes.append(
                 f"the {name} sensor's onboard orientation is of a frame {fc.rotation_deg:.0f} "
