@@ -32,10 +32,10 @@ import numpy as np
 
 from analysis import __version__
 from analysis.core.estimate import DEFAULT_OPTIONS, flexion_from_imus, flexion_from_triads
-from analysis.core.filtering import PAPER_LOWPASS_HZ
 from analysis.core.flexion import FlexionResult
-from analysis.core.imu import ImuSeries
+from analysis.core.kinematics.filtering import PAPER_LOWPASS_HZ
 from analysis.core.options import MethodOptions, StaticRecording
+from analysis.core.sensors.imu import ImuSeries
 from analysis.errors import InputError
 from analysis.ingest.trial import ingest_markers
 from analysis.io.imu import (
@@ -203,7 +203,7 @@ def angle_from_sensors(
 ) -> tuple[np.ndarray, FlexionResult, dict]:
     """Knee flexion from two of a recording's sensors (section 3.3 "IMU").
 
-    ``sensors`` maps sensor names to :class:`~analysis.core.imu.ImuSeries` on one clock (what
+    ``sensors`` maps sensor names to :class:`~analysis.core.sensors.imu.ImuSeries` on one clock (what
     the IMU readers of :mod:`analysis.io` return); ``thigh`` / ``shank`` name the two. They go
     through :func:`analysis.core.estimate.flexion_from_imus` - the stages' function, whose
     :func:`~analysis.core.estimate.pair_imu_clocks` pairs their clocks - with ``options``;

@@ -1,15 +1,15 @@
 """Command line: ``python -m analysis angle ...`` (McGrath et al. 2018, sections 2 and 3.3).
 
 ``angle --markers FILE --thigh M1,M2,M3 --shank M4,M5,M6 [--frame B|A] --out OUT.csv``
-    Simulated IMUs from two marker triads (:mod:`analysis.core.simimu`, section 3.3) through the
+    Simulated IMUs from two marker triads (:mod:`analysis.core.sensors.simimu`, section 3.3) through the
     PCA method (:func:`analysis.angle.angle_from_markers`), flexion sign from the functional knee
-    centre (:func:`analysis.core.geometry.geometry_from_poses`).
+    centre (:func:`analysis.core.kinematics.geometry.geometry_from_poses`).
 ``angle --imu FILE.h5 --thigh LABEL --shank LABEL [--frame B|A] --out OUT.csv``
     Measured IMUs (APDM Opal HDF5, :func:`analysis.angle.angle_from_imu`): filtered orientation
     and gyroscope through the same function, sign from the accelerometer joint position
-    (:func:`analysis.core.geometry.geometry_from_accelerometers`).
+    (:func:`analysis.core.kinematics.geometry.geometry_from_accelerometers`).
 
-Absolute-angle datum (:mod:`analysis.core.datum`), both inputs:
+Absolute-angle datum (:mod:`analysis.core.datum.resolve`), both inputs:
 ``--datum auto`` (default) anatomical zero (straight leg) from the recording alone;
 ``--datum static --static FILE`` zero at a standing recording of the same subject and sensors
 (same labels, same kind of file) or ``--datum static --static-interval T0,T1`` at a standing
@@ -21,7 +21,7 @@ checked there): ``--axis pca|seel|olsson`` (both inputs) chooses the knee-axis e
 paper's PCA, Seel et al. 2014, Olsson et al. 2020); ``--orientation
 onboard|vqf-offline|vqf6d-heading`` (``--imu`` only) the orientation source: the file's onboard
 filter (default), VQF's offline 9D estimate from the raw signals, or magnetometer-free 6D VQF
-with the relative heading from the hinge constraint (:mod:`analysis.core.orientation`). The
+with the relative heading from the hinge constraint (:mod:`analysis.core.sensors.orientation`). The
 sidecar records both, with the axis quality figure and the orientation diagnostics.
 
 Outputs (:func:`analysis.angle.write_outputs`): ``OUT.csv`` with header ``time_s,flexion_deg``,
@@ -53,7 +53,7 @@ from analysis.angle import (
     angle_from_markers,
     write_outputs,
 )
-from analysis.core.filtering import PAPER_LOWPASS_HZ
+from analysis.core.kinematics.filtering import PAPER_LOWPASS_HZ
 from analysis.core.options import AXES, DATUMS, ORIENTATIONS, MethodOptions
 from analysis.errors import AxisError, InputError, exit_status
 from analysis.files import check_input_file

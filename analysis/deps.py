@@ -81,6 +81,27 @@ def _import_targets(
     return [(base, True)] + [(f"{base}.{a.name}", False) for a in node.names if a.name != "*"]
 
 
+def package_exports(name: str, root: str | Path) -> dict[str, str]:
+    """The literal ``__exports__ = {public name: submodule}`` of package ``name``'s
+    ``__init__.py`` (``analysis/exports.py``), as ``{public name: absolute module}``; empty
+    for a module or a package without one."""
+    rel = module_file(name, root)
+    if rel is None or rel.name != "__init__.py":
+        return {}
+    tree = _source_tree(Path(root) / rel, rel.as_posix())
+    for node in getattr(tree, "body", []):
+        if isinstance(node, ast.Assign) and any(
+            isinstance(t, ast.Name) and t.id == "__exports__" for t in node.targets
+        ):
+            try:
+                table = ast.literal_eval(node.value)
+            except ValueError:
+                where = f"{rel.as_posix()}:{node.lineno}"
+                raise InputError(where, "__exports__ must be a literal dict") from None
+            return {k: f"{name}.{v}" for k, v in table.items()}
+    return {}
+
+
 def import_nodes(tree: ast.AST, module_level: bool = False) -> list[ast.Import | ast.ImportFrom]:
     """The import statements of ``tree``: all of them, or only those that run at import time
     (``module_level``: not inside a function body; class bodies and ``if``/``try`` blocks
@@ -110,7 +131,8 @@ def imported_modules(
 
     Any nesting, or only imports run at import time (``module_level``). ``from pkg import
     name`` counts ``pkg.name`` when that is a module, else ``pkg`` (the name is an attribute
-    of ``pkg``). ``where`` names the file in errors (:class:`InputError` for an import of a
+    of ``pkg``), and the module that ``pkg``'s ``__exports__`` names for it. ``where`` names
+    the file in errors (:class:`InputError` for an import of a
     module that does not exist under ``root``).
     """
     root = Path(root)
@@ -123,6 +145,11 @@ def imported_modules(
                 found.add(name)
             elif required:
                 raise InputError(f"{where}:{node.lineno}", f"imports {name}, which is not a module")
+        if isinstance(node, ast.ImportFrom):
+            # a package's lazily exported name: the module that defines it
+            exports = package_exports(absolute_module(node, importer, importer_is_package), root)
+            names = [a.name for a in node.names]
+            found.update(v for k, v in exports.items() if k in names or "*" in names)
     return found
 
 

@@ -1,4 +1,4 @@
-"""Evaluation of the absolute-angle datums (analysis.core.datum) on the cohort and real data.
+"""Evaluation of the absolute-angle datums (analysis.core.datum.resolve) on the cohort and real data.
 
 Figures to read, not pass/fail tests. For every analysed trial of the subjects given, the PCA
 stage's own function (:func:`analysis.stages.pca.pca_subject`) computes the paper's, the auto
@@ -28,10 +28,10 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from analysis.core.estimate import flexion_from_triads  # noqa: E402
-from analysis.core.filtering import PAPER_LOWPASS_HZ  # noqa: E402
-from analysis.core.metrics import rmse  # noqa: E402
+from analysis.core.kinematics.filtering import PAPER_LOWPASS_HZ  # noqa: E402
+from analysis.core.kinematics.metrics import rmse  # noqa: E402
+from analysis.core.kinematics.rotations import wrap_deg  # noqa: E402
 from analysis.core.options import MethodOptions  # noqa: E402
-from analysis.core.rotations import wrap_deg  # noqa: E402
 from analysis.files import read_results  # noqa: E402
 from analysis.ingest.trial import ingest_markers  # noqa: E402
 from analysis.io.manifest import read_manifest  # noqa: E402

@@ -19,7 +19,7 @@ the axis's angle from the PCA axis of the same samples (thigh frame A / shank fr
 the flexion sign's rule and confidence, the motion classes found, the knee angle's range
 (2-98 %, deg, with the ``auto`` datum) and its zero-mean RMS difference from the PCA angle of
 the same orientation (deg), and for ``onboard`` the verdict of the file orientation's check
-against its gyroscope (:mod:`analysis.core.onboard`). Written as ``<out>.csv`` / ``<out>.md``;
+against its gyroscope (:mod:`analysis.core.sensors.onboard`). Written as ``<out>.csv`` / ``<out>.md``;
 a clone without ``../shared`` cannot make it, so it is not a published table (README quotes it
 with this command).
 """
@@ -38,9 +38,9 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from analysis.core.estimate import flexion_from_imus  # noqa: E402
-from analysis.core.imu import ImuSeries  # noqa: E402
 from analysis.core.options import AXES, MethodOptions  # noqa: E402
-from analysis.core.orientation import ORIENTATIONS  # noqa: E402
+from analysis.core.sensors.imu import ImuSeries  # noqa: E402
+from analysis.core.sensors.orientation import ORIENTATIONS  # noqa: E402
 from analysis.errors import AxisError, InputError  # noqa: E402
 from analysis.io.imu import read_imu, read_imu_files, read_imu_folder  # noqa: E402
 from analysis.report.tables import write_table  # noqa: E402

@@ -1,6 +1,6 @@
 """Benchmarks of the methods stage (``make bench`` through bench/run.py; also runnable alone).
 
-* the online axis (:class:`analysis.core.online.OnlineAxis`) on one hour of two-IMU data at
+* the online axis (:class:`analysis.core.axis.online.OnlineAxis`) on one hour of two-IMU data at
   128 Hz fed in one-minute chunks: samples per second on one core (target >= 10^6, i.e. the
   hour in <= 0.5 s);
 * the offline angle pipeline on the same hour, geometry and sign included (orientation
@@ -25,11 +25,11 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+from analysis.cohort.hinge import hinge_trial  # noqa: E402
+from analysis.core.axis.online import OnlineAxis, forgetting_factor  # noqa: E402
 from analysis.core.flexion import knee_flexion  # noqa: E402
-from analysis.core.geometry import geometry_from_poses  # noqa: E402
-from analysis.core.online import OnlineAxis, forgetting_factor  # noqa: E402
-from analysis.core.rotations import quat_wxyz_to_matrix  # noqa: E402
-from analysis.core.synthetic_hinge import hinge_trial  # noqa: E402
+from analysis.core.kinematics.geometry import geometry_from_poses  # noqa: E402
+from analysis.core.kinematics.rotations import quat_wxyz_to_matrix  # noqa: E402
 
 #: the offline figure when the target was set (README benchmarks, this machine)
 OFFLINE_BEFORE_S = 0.46

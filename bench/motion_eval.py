@@ -28,9 +28,9 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from analysis.core.metrics import rmse  # noqa: E402
+from analysis.core.kinematics.metrics import rmse  # noqa: E402
+from analysis.core.kinematics.rotations import wrap_deg  # noqa: E402
 from analysis.core.options import MethodOptions  # noqa: E402
-from analysis.core.rotations import wrap_deg  # noqa: E402
 from analysis.report.tables import write_table  # noqa: E402
 from tests.synthetic import MOTIONS, make_motion  # noqa: E402
 

@@ -41,9 +41,9 @@ if str(ROOT) not in sys.path:
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from analysis.core.axis.pca import estimate_axis, relative_angular_velocity  # noqa: E402
 from analysis.core.flexion import knee_flexion  # noqa: E402
-from analysis.core.geometry import geometry_from_poses  # noqa: E402
-from analysis.core.pca import estimate_axis, relative_angular_velocity  # noqa: E402
+from analysis.core.kinematics.geometry import geometry_from_poses  # noqa: E402
 from analysis.files import write_result  # noqa: E402
 from analysis.layout import scaled_model_path  # noqa: E402
 from analysis.stages.ingest import ingest_subject  # noqa: E402
@@ -60,8 +60,8 @@ def _median_time(fn, runs: int) -> tuple[float, list[float]]:
 
 def bench_throughput(runs: int) -> dict:
     """One hour of two-IMU data at 128 Hz through the marker/IMU angle pipeline."""
-    from analysis.core.rotations import quat_wxyz_to_matrix
-    from analysis.core.synthetic_hinge import hinge_trial
+    from analysis.cohort.hinge import hinge_trial
+    from analysis.core.kinematics.rotations import quat_wxyz_to_matrix
 
     h = hinge_trial(seed=1, duration_s=3600.0, rate_hz=128.0, gyro_noise_rad_s=np.deg2rad(0.5))
 
@@ -84,9 +84,9 @@ def bench_throughput(runs: int) -> dict:
 
 def bench_pca_vs_seel(runs: int) -> list[dict]:
     """Axis estimation time, PCA vs Seel, on the same 10 synthetic trials (15 s, 100 Hz)."""
-    from analysis.core.rotations import quat_wxyz_to_matrix
-    from analysis.core.seel import seel_axis
-    from analysis.core.synthetic_hinge import hinge_trial
+    from analysis.cohort.hinge import hinge_trial
+    from analysis.core.axis.seel import seel_axis
+    from analysis.core.kinematics.rotations import quat_wxyz_to_matrix
 
     trials = [
         hinge_trial(seed=s, duration_s=15.0, rate_hz=100.0, gyro_noise_rad_s=np.deg2rad(1.0))

@@ -25,7 +25,7 @@ straight-leg reference's effective bias toward flexion (sensor placement plus th
 estimator's error, measured against the truth's datum) and, with ``--true-geometry`` (each
 trial's world re-simulated for its true knee-centre -> sensor vectors), of the geometry
 estimator's own error: the numbers behind the straight-leg bound of
-:mod:`analysis.core.sign`. The rule itself is documented in
+:mod:`analysis.core.sign.decide`. The rule itself is documented in
 ``docs/sign-rule.md``; this script is the evidence behind it. One job at a time (the generator
 runs single-process): about 4 s per trial to generate and ingest, 0.05 s to estimate.
 """
@@ -46,9 +46,9 @@ import pandas as pd  # noqa: E402
 
 from analysis.cohort import world  # noqa: E402
 from analysis.cohort.generate import ANALYSED_TRIALS, generate_cohort, load_params  # noqa: E402
-from analysis.core.geometry import SegmentGeometry, straight_leg_angle  # noqa: E402
-from analysis.core.pca import segment_frame  # noqa: E402
-from analysis.core.simimu import simulated_imu  # noqa: E402
+from analysis.core.axis.pca import segment_frame  # noqa: E402
+from analysis.core.kinematics.geometry import SegmentGeometry, straight_leg_angle  # noqa: E402
+from analysis.core.sensors.simimu import simulated_imu  # noqa: E402
 from analysis.errors import InputError  # noqa: E402
 from analysis.ingest.store import read_ingested  # noqa: E402
 from analysis.ingest.trial import ingest_subject  # noqa: E402
@@ -125,7 +125,7 @@ def cohort_for_seed(
 def true_knee_vectors(seed: int, subject: str, trial: int, triads: dict) -> dict:
     """The generator's true knee-centre -> sensor vectors of one trial, per path (its world
     re-simulated, :func:`analysis.cohort.world.simulate_trial`): the IMU housing frame (m) and
-    the marker-triad frame of :func:`analysis.core.simimu.simulated_imu` (mm), averaged over
+    the marker-triad frame of :func:`analysis.core.sensors.simimu.simulated_imu` (mm), averaged over
     the trial (the housings move on the soft tissue)."""
     params = load_params(PARAMS_DIR / "cohort.yaml")
     wp = world.load_world_params(str(ROOT / params["world_params"]))

@@ -5,7 +5,7 @@
 
 filter:
   # Paper 3.3: "30 Hz, 6th order Butterworth". The one marker low-pass of the compendium
-  # (analysis.core.filtering, also the ingest's): a 3rd-order Butterworth run forward and
+  # (analysis.core.kinematics.filtering, also the ingest's): a 3rd-order Butterworth run forward and
   # backward (scipy.signal.sosfiltfilt), zero phase, effective 6th-order roll-off
   # (-36 dB/octave), -3 dB at 30 Hz (Winter's double-pass cut-off correction).
   cutoff_hz: 30.0

@@ -11,7 +11,7 @@
   decimated; placements from lateral to anterior (the anterior offsets bias the geometric
   straight-leg reference toward flexion by ``atan(d_T/h_T) + atan(d_S/h_S)``). Activities:
   level gait, running, a TUG, squats and a sitting-dominated trial.
-* :func:`raw_hinge` - :func:`analysis.core.synthetic_hinge.hinge_trial` in a Z-up world with
+* :func:`raw_hinge` - :func:`analysis.cohort.hinge.hinge_trial` in a Z-up world with
   artefact-free accelerometers and magnetometers, for the orientation sources.
 * :func:`turning_hinge` - gyroscopes and orientations of a hinge whose thigh turns 180 deg half
   way (a TUG turn) with wide pitch and roll, for the axis identification of Seel et al.
@@ -22,9 +22,9 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from analysis.core.imu import ImuSeries
-from analysis.core.rotations import body_angular_velocity, matrix_to_quat_wxyz
-from analysis.core.synthetic_hinge import hinge_trial
+from analysis.cohort.hinge import hinge_trial
+from analysis.core.kinematics.rotations import body_angular_velocity, matrix_to_quat_wxyz
+from analysis.core.sensors.imu import ImuSeries
 
 RATE_HZ = 100.0
 
@@ -993,16 +993,16 @@ PATHS = ("markers", "imu")
 def estimate_path(h, path, datum="paper"):
     """``(estimate, MotionInputs, rate_hz)`` of a :func:`make_motion` output on one path: the
     marker path (:func:`analysis.core.estimate.flexion_from_triads` on ``h["triads"]``, the
-    specific force of the triads from :func:`analysis.core.olsson.specific_force_from_poses`)
+    specific force of the triads from :func:`analysis.core.axis.olsson.specific_force_from_poses`)
     or the IMU path (:func:`analysis.core.estimate.flexion_from_imus` on ``h["imu"]``, onboard
     orientation); the classifier's inputs are the estimate's own (axes, angle, geometry), the
     vertical through each path's orientations. ``datum`` is the estimate's (the paper's by
     default: eq. 3 as published, the angle the datum evidence is computed on)."""
+    from analysis.core.axis.olsson import specific_force_from_poses
     from analysis.core.estimate import flexion_from_imus, flexion_from_triads
-    from analysis.core.motion import motion_inputs_from_orientations
-    from analysis.core.olsson import specific_force_from_poses
+    from analysis.core.kinematics.rotations import quat_wxyz_to_matrix
+    from analysis.core.motion.classify import motion_inputs_from_orientations
     from analysis.core.options import MethodOptions
-    from analysis.core.rotations import quat_wxyz_to_matrix
 
     if path == "markers":
         est = flexion_from_triads(
@@ -1040,7 +1040,7 @@ def wobbly_gait(
     random mounting and a soft-tissue wobble: a rotation vector of three independent white
     noises, low-passed (2nd order Butterworth, 6 Hz, zero phase) and scaled to an RMS of
     ``wobble_deg`` per component. The gyroscopes are the body angular velocities of the
-    housing orientations (:func:`analysis.core.rotations.body_angular_velocity`) at 100 Hz, the
+    housing orientations (:func:`analysis.core.kinematics.rotations.body_angular_velocity`) at 100 Hz, the
     orientations are the exact housing orientations. With 2 deg the RMS of Seel's residual at
     its optimum is about 0.6 of the RMS out-of-axis rate, as on the real knees of the
     compendium's real-data folder (0.55-0.70; the cohort world: 0.12-0.33).

@@ -114,7 +114,7 @@ def _private_uses(tree: ast.Module, rel: str) -> list[str]:
 def test_private_rule_sees_violations():
     src = (
         "from analysis.io._common import MarkerData\n"
-        "from analysis.core.pca import _helper\n"
+        "from analysis.core.axis.pca import _helper\n"
         "def f():\n    from analysis.io import c3d\n    return c3d._private_thing\n"
     )
     problems = _private_uses(ast.parse(src), "analysis/core/probe.py")
@@ -220,9 +220,13 @@ def _layers() -> list[list[str]]:
 
 
 def _layer_of(module: str, rank: dict[str, int]) -> str:
-    """The layer unit of an ``analysis`` module: its package (``analysis.core.pca`` -> ``core``)
-    or, for a top-level module, its name; the package itself (``analysis``) -> ``analysis``."""
+    """The layer unit of an ``analysis`` module: its package (``analysis.io.c3d`` -> ``io``), or
+    for core's sub-packages the sub-package (``analysis.core.axis.pca`` -> ``core.axis``; core's
+    own modules -> ``core``), or for a top-level module its name; the package itself
+    (``analysis``) -> ``analysis``."""
     parts = module.split(".")
+    if parts[1:2] == ["core"] and len(parts) > 2 and (ROOT / "analysis/core" / parts[2]).is_dir():
+        return "core." + parts[2]
     return parts[1] if len(parts) > 1 else "analysis"
 
 
@@ -240,16 +244,20 @@ def _upward_imports(graph: dict[str, set[str]], rank: dict[str, int]) -> list[st
 
 
 def test_layer_rule_sees_violations():
-    rank = {"analysis": 0, "errors": 0, "core": 1, "io": 2, "stages": 3, "report": 3}
+    rank = {"analysis": 0, "errors": 0, "core.kinematics": 1, "core.axis": 2, "core": 3,
+            "io": 4, "stages": 5, "report": 5}  # fmt: skip
     graph = {
-        "analysis.core.pca": {"analysis.io.c3d", "analysis.errors"},
-        "analysis.io.c3d": {"analysis.core.pca"},
+        "analysis.core.axis.pca": {"analysis.io.c3d", "analysis.errors"},
+        "analysis.io.c3d": {"analysis.core.axis.pca"},
         "analysis.stages.common": {"analysis.report.figures"},
+        "analysis.core.kinematics.rotations": {"analysis.core.axis.seel"},
+        "analysis.core.flexion": {"analysis.core.options", "analysis.core.axis.pca"},
     }
     problems = _upward_imports(graph, rank)
-    assert len(problems) == 2
-    assert problems[0].startswith("analysis.core.pca (core, row 2) imports analysis.io.c3d")
-    assert "analysis.report.figures (report, row 4)" in problems[1]
+    assert len(problems) == 3, problems
+    assert problems[0].startswith("analysis.core.axis.pca (core.axis, row 3) imports analysis.io")
+    assert problems[1].startswith("analysis.core.kinematics.rotations (core.kinematics, row 2)")
+    assert "analysis.report.figures (report, row 6)" in problems[2]
 
 
 def test_imports_follow_the_layer_order():

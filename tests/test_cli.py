@@ -244,7 +244,7 @@ def test_in_process_main_returns_2(tmp_path, capsys):
 def _imu_records(n=600, offset_b=3):
     """Opal-like records from the synthetic leg: triad orientation, discrete gyro and
     accelerometer (second difference of the triad centre + gravity, lab Z up)."""
-    from analysis.core.simimu import simulated_imu
+    from analysis.core.sensors.simimu import simulated_imu
 
     pts, flex = synthetic_leg(n=n)
     recs = {}
@@ -271,7 +271,7 @@ def _imu_records(n=600, offset_b=3):
 
 def _series(recs: dict) -> dict:
     """The Opal-like records as :class:`ImuSeries` on seconds since the first thigh sample."""
-    from analysis.core.imu import ImuSeries
+    from analysis.core.sensors.imu import ImuSeries
 
     t0 = int(recs["Right Thigh"]["time_us"][0])
     return {
@@ -388,7 +388,7 @@ def test_imu_cli_sensor_by_id_in_a_file_with_an_unlabelled_damaged_sensor(tmp_pa
 # ------------------------------------------------------------------ method options (D)
 def _raw_opal_records():
     """Opal records of the noise-free synthetic hinge with raw accelerometer and magnetometer
-    (tests/core/test_orientation.py) and its exact orientations as the 'onboard' ones."""
+    (tests/core/sensors/test_orientation.py) and its exact orientations as the 'onboard' ones."""
     from tests.synthetic import raw_hinge
 
     _, imu, _ = raw_hinge(seed=5, duration_s=20.0)
@@ -594,7 +594,7 @@ def test_datum_option_errors_are_one_line(tmp_path, capsys, extra, needles):
 
 def _imu_records_from(pts):
     """Opal-like records of a marker leg (as :func:`_imu_records`, shared clock)."""
-    from analysis.core.simimu import simulated_imu
+    from analysis.core.sensors.simimu import simulated_imu
 
     n = pts.shape[0]
     recs = {}

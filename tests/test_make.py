@@ -194,8 +194,11 @@ def test_each_rule_depends_on_exactly_the_modules_it_imports(db):
         assert {p for p in expected if not p.startswith("analysis/")} <= rules[str(target)]
         assert "params/schema/subject.schema.json" in rules[str(target)], nb.name
     seel = rules[str(layout.notebook_path(build, "04_seel", "Y1"))]
-    assert "analysis/core/seel.py" in seel
-    assert "analysis/core/seel.py" not in rules[str(layout.notebook_path(build, "01_ingest", "Y1"))]
+    assert "analysis/core/axis/seel.py" in seel
+    assert (
+        "analysis/core/axis/seel.py"
+        not in rules[str(layout.notebook_path(build, "01_ingest", "Y1"))]
+    )
     stamp = rules[str(layout.cohort_dir(build) / ".generated")]
     expected = set(deps.run_module_files("analysis.cohort", ROOT))
     assert {p for p in stamp if p.endswith(".py")} == {p for p in expected if p.endswith(".py")}

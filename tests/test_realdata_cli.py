@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from analysis.core.metrics import rmse
+from analysis.core.kinematics.metrics import rmse
 from analysis.layout import ROOT
 
 REPO = ROOT

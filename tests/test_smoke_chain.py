@@ -172,7 +172,9 @@ def test_editing_a_module_reruns_what_uses_it(tiny_build):
     tug = "analysis/cohort/tug.py"
     assert _question(make_vars, env, tug, layout.result_path(build, "simimu", "Y1")) == 1
     assert _question(make_vars, env, tug, out / "figures" / "example_hinge.data.json") == 0
-    seel = "analysis/core/seel.py"  # also an axis of core/estimate.py, so the PCA stage uses it
+    seel = (
+        "analysis/core/axis/seel.py"  # also an axis of core/estimate.py, so the PCA stage uses it
+    )
     assert _question(make_vars, env, seel, layout.result_path(build, "seel", "Y1")) == 1
     assert _question(make_vars, env, seel, layout.result_path(build, "pca", "Y1")) == 1
     circ = "analysis/core/circumferential.py"

@@ -1,1 +1,40 @@
-"""The method and its building blocks: pure functions on NumPy arrays (paper section 2, 3.3-3.4)."""
+"""The method and its building blocks: pure functions on NumPy arrays (paper sections 2,
+3.3-3.4).
+
+The functions a script uses, imported on first use (``analysis/exports.py``)::
+
+    from analysis.core import MethodOptions, flexion_from_triads, flexion_from_imus
+
+Sub-packages by job, lowest layer first: ``kinematics``, ``axis``, ``sensors`` and ``motion``,
+``sign`` and ``datum``; this package's own modules (``flexion``, ``estimate``, ``options``,
+``circumferential``) use them all (docs/architecture.md)."""
+
+from analysis.exports import lazy_exports
+
+__exports__ = {
+    "DatumResult": "datum.resolve",
+    "FlexionResult": "flexion",
+    "ImuFlexion": "estimate",
+    "ImuSeries": "sensors.imu",
+    "MethodOptions": "options",
+    "MotionTimeline": "motion.classify",
+    "PcaAxes": "axis.pca",
+    "StaticRecording": "options",
+    "TriadFlexion": "estimate",
+    "circumferential_angle_deg": "circumferential",
+    "classify_motion": "motion.classify",
+    "flexion_angle_zxy": "axis.pca",
+    "flexion_from_imus": "estimate",
+    "flexion_from_triads": "estimate",
+    "knee_flexion": "flexion",
+    "olsson_axis": "axis.olsson",
+    "pair_imu_clocks": "estimate",
+    "pca_axes": "axis.pca",
+    "relative_angular_velocity": "axis.pca",
+    "rmse": "kinematics.metrics",
+    "seel_axis": "axis.seel",
+    "simulated_imu": "sensors.simimu",
+    "trial_circumferential": "circumferential",
+}
+__all__ = sorted(__exports__)
+__getattr__, __dir__ = lazy_exports(__name__, __exports__)

@@ -80,7 +80,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from analysis.core.rotations import wrap_deg
+from analysis.core.kinematics.rotations import wrap_deg
 from analysis.errors import InputError
 
 __all__ = [

@@ -6,12 +6,12 @@ compendium's table for the same samples are the same numbers.
 
 * :func:`flexion_from_triads` - the paper's "simulated IMU" (section 3.3): each triad of
   markers defines a rigid frame and its discrete angular velocity
-  (:func:`analysis.core.simimu.simulated_imu`); the knee centre is located functionally
-  (:func:`analysis.core.geometry.geometry_from_poses`); then the method of section 2
+  (:func:`analysis.core.sensors.simimu.simulated_imu`); the knee centre is located functionally
+  (:func:`analysis.core.kinematics.geometry.geometry_from_poses`); then the method of section 2
   (:func:`analysis.core.flexion.knee_flexion`).
 * :func:`flexion_from_imus` - measured IMUs (section 3.3, "IMU"): the two sensors' clocks are
   paired by :func:`pair_imu_clocks`, the joint position is located from the accelerometers
-  (:func:`analysis.core.geometry.geometry_from_accelerometers`); then the same method.
+  (:func:`analysis.core.kinematics.geometry.geometry_from_accelerometers`); then the same method.
 
 **Pairing the two IMU clocks** (:func:`pair_imu_clocks`, the one documented rule): the thigh
 sensor's timestamps are the reference grid. A thigh sample whose timestamp the shank shares
@@ -25,17 +25,17 @@ dropout are left out. For shared timestamps this is exactly the intersection of 
 **Method options** (the paper's conclusion and future work, section 4.3/5): both functions take
 one :class:`analysis.core.options.MethodOptions`, validated when it is built. ``axis`` is one
 of :data:`analysis.core.options.AXES` - ``"pca"`` (the paper), ``"seel"`` (Seel et al. 2014,
-:func:`analysis.core.seel.seel_axis`) or ``"olsson"`` (Olsson et al. 2020,
-:func:`analysis.core.olsson.olsson_axis`). Every estimator's axis gets the same sign handling:
+:func:`analysis.core.axis.seel.seel_axis`) or ``"olsson"`` (Olsson et al. 2020,
+:func:`analysis.core.axis.olsson.olsson_axis`). Every estimator's axis gets the same sign handling:
 the truth-free flexion sign of :func:`analysis.core.flexion.knee_flexion` (decided on the PCA
 axis of the same samples) fixes the common sign, and the thigh axis is paired with the shank
 axis through the orientations (``median (D_A_B a_B) . a_A > 0``); then eqs. 2-3 with that axis
 pair. ``orientation`` (measured IMUs only) is one of
-:data:`analysis.core.orientation.ORIENTATIONS` (the file's onboard filter, VQF offline 9D
+:data:`analysis.core.sensors.orientation.ORIENTATIONS` (the file's onboard filter, VQF offline 9D
 from the raw signals, or magnetometer-free 6D VQF with the hinge-constraint relative
 heading), computed on all samples given; ``flexion_from_imus``'s ``span_s=`` evaluates the
 method on a part of them only (the stages give the filters the whole recording and evaluate
-inside the trial bounds). ``datum`` is one of :data:`analysis.core.datum.DATUMS` (``"auto"``
+inside the trial bounds). ``datum`` is one of :data:`analysis.core.datum.resolve.DATUMS` (``"auto"``
 from the recording alone, ``"static"`` zero at the standing recording or interval
 ``options.static``, ``"paper"`` eq. 3 as published), applied after the sign; the output is
 wrapped into (-180, 180] and the result's ``datums`` holds every datum computed.
@@ -48,28 +48,28 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from analysis.core.datum import DatumResult, apply_datum, interval_mask, resolve_datums
+from analysis.core.axis.olsson import olsson_axis, specific_force_from_poses
+from analysis.core.axis.pca import MIN_SAMPLES, align_sign_from_dots, flexion_from_axes
+from analysis.core.axis.seel import seel_axis
+from analysis.core.datum.resolve import DatumResult, apply_datum, interval_mask, resolve_datums
 from analysis.core.flexion import FlexionResult, knee_flexion
-from analysis.core.geometry import (
+from analysis.core.kinematics.geometry import (
     SegmentGeometry,
     geometry_from_accelerometers,
     geometry_from_poses,
 )
-from analysis.core.imu import ImuSeries
-from analysis.core.linalg import gemv, rowdot
-from analysis.core.olsson import olsson_axis, specific_force_from_poses
-from analysis.core.options import MethodOptions
-from analysis.core.orientation import estimate_orientations
-from analysis.core.pca import MIN_SAMPLES, align_sign_from_dots, flexion_from_axes
-from analysis.core.rotations import quat_wxyz_to_matrix, slerp_wxyz
-from analysis.core.seel import seel_axis
-from analysis.core.simimu import SimulatedIMU, simulated_imu
-from analysis.core.vertical import (
+from analysis.core.kinematics.linalg import gemv, rowdot
+from analysis.core.kinematics.rotations import quat_wxyz_to_matrix, slerp_wxyz
+from analysis.core.kinematics.vertical import (
     Vertical,
     legs_vertical,
     vertical_from_accelerometers,
     vertical_from_orientations,
 )
+from analysis.core.options import MethodOptions
+from analysis.core.sensors.imu import ImuSeries
+from analysis.core.sensors.orientation import estimate_orientations
+from analysis.core.sensors.simimu import SimulatedIMU, simulated_imu
 from analysis.errors import InputError
 
 __all__ = [
@@ -95,7 +95,7 @@ class TriadFlexion:
     functional knee geometry (mm) and the number of frames with all six markers; the axis
     estimator used and its quality figure (``axis_quality``: ``{"name", "value", "unit"}``); the
     absolute-angle datum applied (``datum``) and every datum computed (``datums``: "paper",
-    "auto", and "static" when a standing recording was given; :mod:`analysis.core.datum`)."""
+    "auto", and "static" when a standing recording was given; :mod:`analysis.core.datum.resolve`)."""
 
     result: FlexionResult
     thigh: SimulatedIMU
@@ -146,7 +146,7 @@ def pair_imu_clocks(
 
     Returns ``(rate_hz, thigh_paired, shank_paired)``: both series on the same times (the
     thigh's), ``rate_hz`` the median sample rate of the thigh. Raises InputError (``where``)
-    when fewer than :data:`analysis.core.pca.MIN_SAMPLES` samples can be paired or a clock is
+    when fewer than :data:`analysis.core.axis.pca.MIN_SAMPLES` samples can be paired or a clock is
     not increasing.
     """
     ta = np.asarray(thigh.time_s, float)
@@ -271,7 +271,7 @@ def _with_axes(res: FlexionResult, d_a, d_b, axis_a, axis_b, name: str):
 
 def _triad_datum(res, sa, sb, geom, rate_hz, options: MethodOptions, start_time_s, vertical, where):
     """Datum step of :func:`flexion_from_triads`: the lab vertical ``vertical = (up, note)``
-    through the triad frames (:mod:`analysis.core.vertical`, :mod:`analysis.core.datum`);
+    through the triad frames (:mod:`analysis.core.kinematics.vertical`, :mod:`analysis.core.datum.resolve`);
     returns (result with the datum applied, chosen, all)."""
     up, note = vertical
     vert = vertical_from_orientations(sa.d_lab_s, sb.d_lab_s, up, rate_hz, note)
@@ -296,8 +296,8 @@ def _triad_datum(res, sa, sb, geom, rate_hz, options: MethodOptions, start_time_
 
 def _imu_datum(res, a, b, d_a, d_b, rate, geom, options: MethodOptions, where):
     """Datum step of :func:`flexion_from_imus`: the accelerometers' vertical when still, the
-    orientation's for the upright gate (:mod:`analysis.core.vertical`,
-    :mod:`analysis.core.datum`)."""
+    orientation's for the upright gate (:mod:`analysis.core.kinematics.vertical`,
+    :mod:`analysis.core.datum.resolve`)."""
     tilt = vertical_from_orientations(d_a, d_b, (0.0, 0.0, 1.0), rate, "orientation (Earth Z up)")
     vert = tilt
     if a.acc_m_s2 is not None and b.acc_m_s2 is not None:
@@ -349,13 +349,13 @@ def flexion_from_triads(
     Parameters
     ----------
     thigh_mm, shank_mm : three (N, 3) marker trajectories each (lab frame, mm, NaN gaps), in
-        the order that defines the triad frame (:func:`analysis.core.rotations.triad_frame`).
+        the order that defines the triad frame (:func:`analysis.core.kinematics.rotations.triad_frame`).
     rate_hz : marker sample rate, Hz.
     options : :class:`analysis.core.options.MethodOptions` (validated when built): ``frame``
         the PCA reference frame ("B", the paper, or "A"); ``axis`` the knee-axis estimator
         (module docstring; ``"olsson"`` uses the triad origins' specific force,
-        :func:`analysis.core.olsson.specific_force_from_poses`, as accelerometers); ``datum``
-        the absolute-angle datum (:mod:`analysis.core.datum`), applied after the sign: "auto"
+        :func:`analysis.core.axis.olsson.specific_force_from_poses`, as accelerometers); ``datum``
+        the absolute-angle datum (:mod:`analysis.core.datum.resolve`), applied after the sign: "auto"
         (from the recording alone), "static" (zero at ``options.static``: a
         :class:`~analysis.core.options.StaticRecording` of the same triads, or an interval
         ``(t0, t1)`` s in the time base ``start_time_s + k / rate_hz``, the CLI's ``time_s``),
@@ -437,9 +437,9 @@ def flexion_from_imus(
     """Knee flexion from two measured IMUs (section 3.3 "IMU" + section 2 method).
 
     The clocks are paired by :func:`pair_imu_clocks`; the orientations come from
-    ``options.orientation`` (one of :data:`analysis.core.orientation.ORIENTATIONS`: the
+    ``options.orientation`` (one of :data:`analysis.core.sensors.orientation.ORIENTATIONS`: the
     sensors' own ``quat_wxyz``, or estimated from the raw signals of all paired samples by
-    :func:`analysis.core.orientation.estimate_orientations`); the method then runs on the
+    :func:`analysis.core.sensors.orientation.estimate_orientations`); the method then runs on the
     samples of ``span_s`` (:func:`span_index`; all when None) with the knee axis of
     ``options.axis``; the flexion sign uses the gait rules (shank gyroscope) and the
     accelerometer joint position (docs/sign-rule.md). Returns an :class:`ImuFlexion` (one

@@ -2,18 +2,18 @@
 
 :func:`knee_flexion` chains, one function per step:
 
-1. :func:`analysis.core.pca.pca_axes` - eq. 1 in frames A and B, the PCA axis in each and
+1. :func:`analysis.core.axis.pca.pca_axes` - eq. 1 in frames A and B, the PCA axis in each and
    their sign alignment;
-2. eqs. 2-3 and the z-x-y angle (:func:`analysis.core.pca.flexion_from_axes`);
-3. the straight-leg angle of the joint geometry (:mod:`analysis.core.geometry`);
-4. :func:`analysis.core.motion.classify_motion` - the motion classes of the samples (sign-free);
-5. :func:`analysis.core.sign.flexion_sign` - the whole sign decision in one call: every
+2. eqs. 2-3 and the z-x-y angle (:func:`analysis.core.axis.pca.flexion_from_axes`);
+3. the straight-leg angle of the joint geometry (:mod:`analysis.core.kinematics.geometry`);
+4. :func:`analysis.core.motion.classify.classify_motion` - the motion classes of the samples (sign-free);
+5. :func:`analysis.core.sign.decide.flexion_sign` - the whole sign decision in one call: every
    truth-free rule on the windows of its motion, their combination, the straight-leg veto, the
    never-confident fallbacks and the warnings.
 
 It is shared by measured IMUs (filtered orientation + gyroscope) and simulated IMUs from marker
-triads (:mod:`analysis.core.simimu`). Performance: all per-sample products are stacked
-matrix-vector products or BLAS products with constant vectors (:mod:`analysis.core.linalg`).
+triads (:mod:`analysis.core.sensors.simimu`). Performance: all per-sample products are stacked
+matrix-vector products or BLAS products with constant vectors (:mod:`analysis.core.kinematics.linalg`).
 """
 
 from __future__ import annotations
@@ -22,9 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from analysis.core.geometry import SegmentGeometry, straight_leg_angle
-from analysis.core.motion import MotionTimeline, classify_motion, motion_inputs_from_orientations
-from analysis.core.pca import (
+from analysis.core.axis.pca import (
     HELPER_SWITCH_DEG,
     MIN_QUALITY,
     MIN_RMS_SPEED_RAD_S,
@@ -34,8 +32,14 @@ from analysis.core.pca import (
     pca_axes,
     segment_frame,
 )
-from analysis.core.rotations import quat_wxyz_to_matrix
-from analysis.core.sign import (
+from analysis.core.kinematics.geometry import SegmentGeometry, straight_leg_angle
+from analysis.core.kinematics.rotations import quat_wxyz_to_matrix
+from analysis.core.motion.classify import (
+    MotionTimeline,
+    classify_motion,
+    motion_inputs_from_orientations,
+)
+from analysis.core.sign.decide import (
     MAX_SENSOR_BIAS_DEG,
     MIN_SIGN_MARGIN_DEG,
     SignEvidence,
@@ -56,17 +60,17 @@ class FlexionResult:
     n_used : finite samples in the PCA. frame : "A" or "B" (the sign reference, see
         :func:`knee_flexion`).
     axis_agreement : median over samples of ``(D_A_B a_B) . a_A`` (1 for a perfect hinge).
-    sign_rule : ``"<rule>:<source>"`` of the rule that decided (:data:`analysis.core.sign.
+    sign_rule : ``"<rule>:<source>"`` of the rule that decided (:data:`analysis.core.sign.decide.
         PRECEDENCE`: "swing-flexion:gyroscope", "progression:<geometry source>",
         "gait-swing:gyroscope", "straight-leg:<geometry source>"), or a not-confident fallback:
         ``"<rule>-weak:<source>"`` (a rule's sub-threshold vote), "straight-leg-median:<source>"
         / "straight-leg-midrange:<source>"; "none" when nothing could decide.
     sign_margin_deg : straight-leg statistic in degrees: the bias-bounded margin when that rule
-        decided, otherwise the margin of :func:`analysis.core.sign.decide_flexion_sign` (NaN without geometry).
+        decided, otherwise the margin of :func:`analysis.core.sign.decide.decide_flexion_sign` (NaN without geometry).
     sign_confident : a decisive rule decided and no decisive rule disagreed.
     straight_leg_deg : theta0 in the output's sign and datum (NaN if no geometry).
     sign_median_deg, sign_midrange_deg : median and 5-95 % mid-range of
-        ``wrap(theta_out - theta0_out)`` (output sign), see :func:`analysis.core.sign.decide_flexion_sign`.
+        ``wrap(theta_out - theta0_out)`` (output sign), see :func:`analysis.core.sign.decide.decide_flexion_sign`.
     helper_A, helper_B : eq.-2 helper vector used ("x" = the paper's [1,0,0], "y" = [0,1,0]).
     warnings : human-readable caveats (one line each).
     sign_margin : margin of the deciding rule in ``sign_margin_unit`` (NaN if none decisive).
@@ -74,7 +78,7 @@ class FlexionResult:
         the PCA sign (before the flip).
     sign_factor : +1 or -1, the factor applied to the PCA sign (``flexion_deg = sign_factor *``
         the PCA-signed angle), so that ``vote * sign_factor`` is a rule's vote on the output.
-    motion : the motion classes of the samples (:func:`analysis.core.motion.classify_motion`),
+    motion : the motion classes of the samples (:func:`analysis.core.motion.classify.classify_motion`),
         which the sign rules and the datum read; None without a sample rate.
     """
 
@@ -177,7 +181,7 @@ def knee_flexion(
     """Knee flexion/extension from two IMUs with the auto-calibrating PCA method (section 2).
 
     Steps (module docstring): :func:`pca_axes`; eqs. 2-3 and the z-x-y angle; the flexion
-    sign from the truth-free rules (:func:`analysis.core.sign.flexion_sign`,
+    sign from the truth-free rules (:func:`analysis.core.sign.decide.flexion_sign`,
     ``docs/sign-rule.md``).
 
     Parameters

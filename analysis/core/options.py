@@ -4,7 +4,7 @@
 (:mod:`analysis.core.estimate`) pass whole: the PCA reference frame (section 2: the paper's B),
 the knee-axis estimator (the paper's PCA, Seel et al. 2014, Olsson et al. 2020), the orientation
 source of measured IMUs (the file's onboard filter or one estimated from the raw signals,
-:mod:`analysis.core.orientation`), the absolute-angle datum (:mod:`analysis.core.datum`) and the
+:mod:`analysis.core.sensors.orientation`), the absolute-angle datum (:mod:`analysis.core.datum.resolve`) and the
 standing recording or interval of the ``static`` datum (:class:`StaticRecording`, or ``(t0, t1)``
 seconds). A bad value is a one-line :class:`~analysis.errors.InputError` naming the option, as
 ``options:<name>``, or as the command-line flag when the options come from the command line
@@ -18,8 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.core.datum import DATUMS
-from analysis.core.orientation import ORIENTATIONS
+from analysis.core.datum.resolve import DATUMS
+from analysis.core.sensors.orientation import ORIENTATIONS
 from analysis.errors import InputError
 
 __all__ = ["MethodOptions", "StaticRecording", "AXES", "FRAMES", "DATUMS", "ORIENTATIONS"]
@@ -49,9 +49,9 @@ _CLI_NAMES = {
 @dataclass(frozen=True)
 class StaticRecording:
     """A standing recording of the same two sensors, for ``datum="static"``
-    (:func:`analysis.core.datum.static_datum`). Triads: ``thigh`` and ``shank`` are three
+    (:func:`analysis.core.datum.resolve.static_datum`). Triads: ``thigh`` and ``shank`` are three
     (N, 3) marker arrays each (lab, mm; the same labels as the trial) at ``rate_hz``. IMUs:
-    two :class:`analysis.core.imu.ImuSeries` (``rate_hz`` unused). ``where`` names it in error
+    two :class:`analysis.core.sensors.imu.ImuSeries` (``rate_hz`` unused). ``where`` names it in error
     messages."""
 
     thigh: object

@@ -9,7 +9,7 @@ summaries only (paper sec. 3.3-3.5 measures, against the generator truth).
   +-300 mm/s, on the exact head trajectory) for the TUG, or the task window of the motion plan
   for level walking and sit-to-stand (no stool-to-stool phases there);
 * fills and filters the Vicon markers as the ingest does (gaps <= 10 frames, 30 Hz
-  zero-phase, :mod:`analysis.core.filtering`), and runs the simulated IMU of the triads
+  zero-phase, :mod:`analysis.core.kinematics.filtering`), and runs the simulated IMU of the triads
   (:func:`analysis.core.estimate.flexion_from_triads`) and the measured IMUs with every
   orientation source of the design (:func:`analysis.core.estimate.flexion_from_imus`, the
   filters given the whole recording, the method the bounded trial); the IMU clock is the
@@ -38,10 +38,10 @@ from analysis.cohort import world
 from analysis.cohort.recording import Recording, simulate_recording
 from analysis.core.circumferential import axis_error_deg, trial_circumferential
 from analysis.core.estimate import flexion_from_imus, flexion_from_triads
-from analysis.core.filtering import fill_gaps, filter_markers
-from analysis.core.imu import ImuSeries
-from analysis.core.metrics import rmse
+from analysis.core.kinematics.filtering import fill_gaps, filter_markers
+from analysis.core.kinematics.metrics import rmse
 from analysis.core.options import MethodOptions
+from analysis.core.sensors.imu import ImuSeries
 from analysis.errors import AxisError, InputError
 from analysis.factorial.design import FACTORS, Cell, Design, cell_seed
 

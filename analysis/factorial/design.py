@@ -20,7 +20,7 @@ person in every cell, a random block factor, so the paper's random-intercept mod
 refitted). The same design therefore gives the same bytes, whatever runs it.
 
 The orientation sources are not simulation factors: every cell's recording is estimated with
-each name of :data:`analysis.core.orientation.ORIENTATIONS` listed in ``orientations`` ("all" =
+each name of :data:`analysis.core.sensors.orientation.ORIENTATIONS` listed in ``orientations`` ("all" =
 every option the estimation path offers, so a new option is picked up without code changes).
 """
 
@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from analysis.core.orientation import ORIENTATIONS
+from analysis.core.sensors.orientation import ORIENTATIONS
 from analysis.errors import InputError
 from analysis.params import check as check_params
 

@@ -17,8 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from analysis.core.filtering import PAPER_LOWPASS_HZ
-from analysis.core.rotations import body_angular_velocity, quat_wxyz_to_matrix
+from analysis.core.kinematics.filtering import PAPER_LOWPASS_HZ
+from analysis.core.kinematics.rotations import body_angular_velocity, quat_wxyz_to_matrix
 
 G_M_S2 = 9.80665
 
@@ -81,7 +81,7 @@ DEFAULT_PARAMS: dict = {
     "sync": None,
     "imu_thigh_label": None,
     "imu_shank_label": None,
-    # -- the orientation source of the measured-IMU method (analysis.core.orientation
+    # -- the orientation source of the measured-IMU method (analysis.core.sensors.orientation
     # ORIENTATIONS): which signals a file must have, and whether the onboard orientation's
     # divergence checks apply (they check the filter the method uses) --
     "imu_orientation": "onboard",
@@ -209,7 +209,7 @@ def quat_gyro_inconsistency(
     """(b) Angular velocity implied by consecutive onboard quaternions vs the gyroscope.
 
     ``omega_q`` = central-difference body angular velocity of the orientation series
-    (:func:`analysis.core.rotations.body_angular_velocity`, rad/s, sensor frame); the detector
+    (:func:`analysis.core.kinematics.rotations.body_angular_velocity`, rad/s, sensor frame); the detector
     fires when the median of ``|omega_q - gyro|`` over ``quat_gyro_window_s`` exceeds
     ``quat_gyro_max_rad_s`` anywhere. Returns (reason or "", largest windowed median).
     """

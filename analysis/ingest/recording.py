@@ -21,7 +21,7 @@ from :func:`analysis.io.manifest.imu_files`; per form:
 **Clock.** Every sensor's :attr:`RecordedSensor.time_us` is on the IMU clock, in integer µs:
 since the Unix epoch for an Opal file, else the reader's ``time_s`` (s since the recording's
 first sample, the file's own time column, or the C3D analog clock; :attr:`Recording.clock`)
-rounded to the µs. The compendium's lag convention (:mod:`analysis.core.sync`) reads
+rounded to the µs. The compendium's lag convention (:mod:`analysis.core.sensors.sync`) reads
 ``t_vicon = t_imu_s - lag_s`` on that clock; :meth:`RecordedSensor.vicon_time_s` applies it
 (from the epoch µs for Opal, from ``time_s`` exactly otherwise). A ``same_file`` recording (the
 IMU channels of the trial's own markers C3D, :attr:`analysis.io.manifest.ImuFiles.same_file`)
@@ -42,8 +42,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from analysis.core.imu import ImuSeries
-from analysis.core.sync import vicon_time_s
+from analysis.core.sensors.imu import ImuSeries
+from analysis.core.sensors.sync import vicon_time_s
 from analysis.errors import InputError
 from analysis.io.imu import detect_imu_format, read_imu, read_imu_files
 from analysis.io.manifest import ImuFiles, imu_files, subject_info
@@ -101,7 +101,7 @@ class RecordedSensor:
 
     def vicon_time_s(self, lag_s: float) -> np.ndarray:
         """The sample times on the Vicon clock, s: ``t_vicon = t_imu_s - lag_s`` (section 3.3,
-        :func:`analysis.core.sync.vicon_time_s` for the epoch µs of an Opal file)."""
+        :func:`analysis.core.sensors.sync.vicon_time_s` for the epoch µs of an Opal file)."""
         if self.epoch:
             return vicon_time_s(self.time_us, lag_s)
         return self.series.time_s - float(lag_s)
@@ -290,7 +290,7 @@ def static_imus(
     manifest: pd.DataFrame, subject: str, labels: dict
 ) -> tuple[ImuSeries, ImuSeries, str]:
     """The two sensors of the subject's static (standing) trial on their own clock, and the
-    file(s) they came from, for the ``static`` datum (:mod:`analysis.core.datum`). One-line
+    file(s) they came from, for the ``static`` datum (:mod:`analysis.core.datum.resolve`). One-line
     InputError saying why there is none: no static IMU row, a sensor not in the file."""
     rec = read_recording(manifest, subject, None, labels)
     if rec is None:

@@ -16,7 +16,7 @@ import h5py
 import numpy as np
 import pandas as pd
 
-from analysis.core.filtering import GAP_COLUMNS
+from analysis.core.kinematics.filtering import GAP_COLUMNS
 from analysis.errors import InputError
 from analysis.files import atomic_path, check_input_file
 
@@ -41,7 +41,7 @@ class IngestedTrial:
     sync_check_s : the lag used minus the xcorr offset (s) for "trigger" and "same file",
         else NaN.
     included : True when the trial passes every check; reason : first failing check or "".
-    gaps : gap table (:data:`analysis.core.filtering.GAP_COLUMNS`) of the whole recording.
+    gaps : gap table (:data:`analysis.core.kinematics.filtering.GAP_COLUMNS`) of the whole recording.
     diagnostics : the detectors' figures (deg, rad/s) for the inventory.
     """
 
@@ -115,7 +115,7 @@ _ATTRS = (
 
 
 def _write_gaps(group, gaps: pd.DataFrame) -> None:
-    """The gap table (:data:`analysis.core.filtering.GAP_COLUMNS`), one dataset per column."""
+    """The gap table (:data:`analysis.core.kinematics.filtering.GAP_COLUMNS`), one dataset per column."""
     kw = {"track_times": False}
     for c in GAP_COLUMNS:
         col = gaps[c].to_numpy() if c in gaps else np.array([])

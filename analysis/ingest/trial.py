@@ -5,8 +5,8 @@
 :data:`analysis.ingest.detectors.DEFAULT_PARAMS`):
 
 1. read the markers; fill short gaps and record every gap
-   (:func:`analysis.core.filtering.fill_gaps`); low-pass at 30 Hz, zero-phase, effective 6th
-   order (:func:`analysis.core.filtering.filter_markers`). Gaps are filled on the raw data
+   (:func:`analysis.core.kinematics.filtering.fill_gaps`); low-pass at 30 Hz, zero-phase, effective 6th
+   order (:func:`analysis.core.kinematics.filtering.filter_markers`). Gaps are filled on the raw data
    *before* filtering; unfilled gaps stay NaN and each valid run is filtered on its own.
 2. bound the trial by the HEAD marker's vertical velocity
    (:func:`analysis.ingest.detectors.trial_bounds`).
@@ -16,7 +16,7 @@
    signals the subject's ``imu_orientation`` needs (an onboard orientation for ``onboard``, a
    magnetometer for ``vqf-offline``). The reader's notes go into the inventory (``imu_notes``,
    with ``imu_format`` and ``imu_clock``).
-4. synchronise (:mod:`analysis.core.sync`; ``t_vicon = t_imu_s - lag_s`` with ``t_imu_s`` the
+4. synchronise (:mod:`analysis.core.sensors.sync`; ``t_vicon = t_imu_s - lag_s`` with ``t_imu_s`` the
    IMU clock: the Opal epoch, else the reader's clock): IMU channels of the trial's own C3D
    are on the markers' clock (``sync_method`` ``"same file"``, lag 0); otherwise by the
    trigger for ``sync == "trigger"`` subjects (the Opal ``Trigger`` annotation against the
@@ -42,11 +42,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from analysis.core.filtering import fill_gaps, filter_markers
-from analysis.core.orientation import ORIENTATIONS
-from analysis.core.rotations import slerp_wxyz
-from analysis.core.simimu import simulated_imu
-from analysis.core.sync import trigger_edge_time, trigger_offset, xcorr_offset
+from analysis.core.kinematics.filtering import fill_gaps, filter_markers
+from analysis.core.kinematics.rotations import slerp_wxyz
+from analysis.core.sensors.orientation import ORIENTATIONS
+from analysis.core.sensors.simimu import simulated_imu
+from analysis.core.sensors.sync import trigger_edge_time, trigger_offset, xcorr_offset
 from analysis.errors import InputError
 from analysis.ingest.detectors import (
     DEFAULT_PARAMS,
@@ -179,7 +179,7 @@ _FORMS = "imu_h5, imu, or imu_thigh and imu_shank"
 
 def _signal_problems(s, fmt: str, orientation: str) -> list[str]:
     """The signals a sensor lacks for the method with orientation source ``orientation``
-    (:data:`analysis.core.orientation.ORIENTATIONS`), as "missing IMU data" reasons."""
+    (:data:`analysis.core.sensors.orientation.ORIENTATIONS`), as "missing IMU data" reasons."""
     out = []
     if s.gyro_rad_s is None:
         out.append(f"missing IMU data: {s.name} has no gyroscope and no orientation")

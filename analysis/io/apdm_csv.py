@@ -18,7 +18,7 @@ Two layouts, told apart by the first line (as OpenSim's ``APDMDataReader`` tells
 Orientation: a scalar-first quaternion, sensor -> Earth (APDM's convention, the same as the
 Opal HDF5 ``/Processed/<id>/Orientation``; OpenSim reads the four columns as W, X, Y, Z).
 A sensor without a gyroscope but with an orientation gets the orientation's derivative
-(:func:`analysis.core.imu.gyro_from_orientation`), with a note.
+(:func:`analysis.core.sensors.imu.gyro_from_orientation`), with a note.
 
 Reference reader: OpenSim 4.6 ``APDMDataReader``, which reads the same values and places
 sample k at k / rate (the ``Sample Rate`` line, or 128 Hz for Format=7) rather than at the
@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.core.imu import ImuSeries, gyro_from_orientation
+from analysis.core.sensors.imu import ImuSeries, gyro_from_orientation
 from analysis.errors import InputError
 from analysis.io._common import (
     SensorKey,
@@ -214,7 +214,7 @@ def apdm_sensor_keys(path: str | Path) -> list[SensorKey]:
 def apdm_series(
     p: Path, label: str, time_s: np.ndarray, signals: dict[str, np.ndarray], notes: list[str]
 ) -> ImuSeries:
-    """The one :class:`~analysis.core.imu.ImuSeries` of an APDM CSV sensor (section 3.3):
+    """The one :class:`~analysis.core.sensors.imu.ImuSeries` of an APDM CSV sensor (section 3.3):
     ``signals`` ``acc``/``gyro``/``mag`` (N, 3) in SI units and ``quat`` (N, 4) scalar first,
     sensor -> Earth (normalised), any of them absent."""
     q = signals.get("quat")

@@ -12,7 +12,7 @@ with ``<sep>`` one or more of space ``. _ : - / |``; ``<quantity>`` ``ACC``, ``A
 or ``Z``, or ``Pitch``, ``Roll``, ``Yaw``, read as X, Y, Z in that order (Delsys Trigno IM
 sensors through Vicon Nexus: ``DelsysTrignoBase 1: Sensor 9IM ACC Pitch``; Delsys does not
 say which axis each word is, so the reader checks from the signals that the frame so read is
-right-handed, :mod:`analysis.core.handedness`, reverses its Z axis when the signals show a
+right-handed, :mod:`analysis.core.sensors.handedness`, reverses its Z axis when the signals show a
 mirror, and says which in a reading note); an optional
 channel number after the axis (``R_Thigh: ACC.X 1``) and unit in
 parentheses. An ``IM`` word before the quantity (Delsys Trigno IM sensors: ``L_VL IM ACC
@@ -51,8 +51,8 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.core.handedness import MIRROR, check_handedness
-from analysis.core.imu import ImuSeries
+from analysis.core.sensors.handedness import MIRROR, check_handedness
+from analysis.core.sensors.imu import ImuSeries
 from analysis.errors import InputError
 from analysis.io._common import MarkerData, SensorKey, imu_unit_factor, resolve_sensor
 from analysis.io.c3d import read_c3d
@@ -143,7 +143,7 @@ def _signal(md: MarkerData, sig: str, labels: list[str]) -> np.ndarray:
 
 
 def c3d_imu_series(time_s: np.ndarray, signals: dict[str, np.ndarray]) -> ImuSeries:
-    """The one :class:`~analysis.core.imu.ImuSeries` of C3D analog IMU channels (section
+    """The one :class:`~analysis.core.sensors.imu.ImuSeries` of C3D analog IMU channels (section
     3.3): no onboard orientation; ``signals`` ``acc`` (m/s^2), ``gyro`` (rad/s), ``mag``
     (µT), (Na, 3) each, any of them absent."""
     return ImuSeries(time_s, None, signals.get("gyro"), signals.get("acc"), signals.get("mag"))
@@ -203,7 +203,7 @@ def _pry_label(label: str) -> bool:
 
 def _unnamed_axes(where: str, label: str, sigs: dict, rate_hz: float, notes) -> dict:
     """Pitch / Roll / Yaw channels read as X, Y, Z say nothing of the frame's handedness: the
-    signals choose between that reading and its mirror (:mod:`analysis.core.handedness`;
+    signals choose between that reading and its mirror (:mod:`analysis.core.sensors.handedness`;
     the mirror's Z components reversed), and a note says which and how sure."""
     head = f"{where}: axes named Pitch, Roll, Yaw ({label}, ...) read as X, Y, Z in that order"
     if "acc" not in sigs or "gyro" not in sigs:

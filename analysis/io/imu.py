@@ -1,7 +1,7 @@
 """IMU recordings of any common format: the one way in (section 3.3, "IMU"; docs/imu-formats.md).
 
 As :mod:`analysis.io.markers` is for C3D/TRC, this module reads an IMU recording whatever
-its format and returns an :class:`ImuRecording`: one :class:`~analysis.core.imu.ImuSeries`
+its format and returns an :class:`ImuRecording`: one :class:`~analysis.core.sensors.imu.ImuSeries`
 per sensor (body-frame signals in SI units, quaternions scalar first sensor -> Earth, all
 sensors of the recording on one clock), per-sensor information and the reading notes.
 
@@ -52,7 +52,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from analysis.core.imu import ImuSeries
+from analysis.core.sensors.imu import ImuSeries
 from analysis.errors import InputError
 from analysis.files import check_input_file
 from analysis.io._common import SensorKey, read_text, resolve_sensor

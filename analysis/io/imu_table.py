@@ -27,7 +27,7 @@ C3D file: the map's columns are analog channel labels, the time is the C3D analo
 ``ANALOG:UNITS``; ``time``, ``rate_hz``, ``delimiter`` and ``skip_lines`` do not apply.
 
 A sensor with an orientation but no gyroscope gets the orientation's derivative
-(:func:`analysis.core.imu.gyro_from_orientation`), with a note.
+(:func:`analysis.core.sensors.imu.gyro_from_orientation`), with a note.
 """
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.core.imu import ImuSeries, gyro_from_orientation
+from analysis.core.sensors.imu import ImuSeries, gyro_from_orientation
 from analysis.errors import InputError
 from analysis.io._common import (
     SensorKey,
@@ -127,7 +127,7 @@ def column_map_series(
     what: str = "the file",
     notes: list[str],
 ) -> ImuSeries:
-    """The one :class:`~analysis.core.imu.ImuSeries` of a sensor read through a column map
+    """The one :class:`~analysis.core.sensors.imu.ImuSeries` of a sensor read through a column map
     (section 3.3): ``spec`` is the map's entry ``sensors.<name>``, ``source`` the columns by
     name (a table's, or a C3D file's analog channels with their ``units``), on ``time_s``.
     ``where`` names the map in errors."""

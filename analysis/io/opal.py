@@ -35,8 +35,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from analysis.core.imu import ImuSeries
-from analysis.core.sync import vicon_time_s
+from analysis.core.sensors.imu import ImuSeries
+from analysis.core.sensors.sync import vicon_time_s
 from analysis.errors import InputError
 from analysis.files import atomic_path, check_input_file
 from analysis.io._common import read_note
@@ -94,9 +94,9 @@ class OpalSensor:
         return int(self.time_us.shape[0])
 
     def series(self, *, t0_us: int | None = None, lag_s: float | None = None) -> ImuSeries:
-        """This sensor as an :class:`~analysis.core.imu.ImuSeries` (the Opal reader's one
+        """This sensor as an :class:`~analysis.core.sensors.imu.ImuSeries` (the Opal reader's one
         constructor). Times in seconds: on the Vicon clock ``t_vicon = t_imu_epoch_s - lag_s``
-        when ``lag_s`` is given (the ingest's mapping, :func:`analysis.core.sync.vicon_time_s`),
+        when ``lag_s`` is given (the ingest's mapping, :func:`analysis.core.sensors.sync.vicon_time_s`),
         else since ``t0_us`` (µs since the Unix epoch; default: this sensor's first sample)."""
         t_us = np.asarray(self.time_us).astype(np.int64)
         if lag_s is not None:

@@ -22,7 +22,7 @@ Units: angular velocity rad/s (deg/s when the header says ``inDegrees=yes``), ac
 m/s^2, magnetic field as stored (OpenSim keeps the source's unit: µT for APDM, Xsens'
 arbitrary units otherwise; a note says so). With orientations but no angular velocity, the
 angular velocity is the orientation's derivative
-(:func:`analysis.core.imu.gyro_from_orientation`), with a note: an OpenSense
+(:func:`analysis.core.sensors.imu.gyro_from_orientation`), with a note: an OpenSense
 ``*_orientations.sto`` table alone is enough for the method. ``time_s`` is the table's
 ``time`` column.
 
@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.core.imu import ImuSeries, gyro_from_orientation
+from analysis.core.sensors.imu import ImuSeries, gyro_from_orientation
 from analysis.errors import InputError
 from analysis.io._common import (
     SensorKey,
@@ -176,7 +176,7 @@ def _tables(p: Path, notes: list[str]) -> list[_Table]:
 def sto_series(
     where: str, time_s: np.ndarray, signals: dict[str, np.ndarray], notes: list[str]
 ) -> ImuSeries:
-    """The one :class:`~analysis.core.imu.ImuSeries` of an OpenSim IMU table sensor (section
+    """The one :class:`~analysis.core.sensors.imu.ImuSeries` of an OpenSim IMU table sensor (section
     3.3): ``signals`` ``quat`` (N, 4) scalar first (normalised here), ``gyro`` (rad/s),
     ``acc``, ``mag`` (N, 3), any of them absent (module docstring)."""
     q = signals.get("quat")

@@ -21,7 +21,7 @@ Signals (columns by name, any order, other columns ignored):
 * ``Gyr_X Gyr_Y Gyr_Z``: angular velocity in the sensor frame, rad/s. Without them,
   ``dq_W..dq_Z`` (the orientation increment of one sample) give it as the increment's
   rotation vector times the rate; without either, an orientation gives it
-  (:func:`analysis.core.imu.gyro_from_orientation`); each with a note. With neither a
+  (:func:`analysis.core.sensors.imu.gyro_from_orientation`); each with a note. With neither a
   gyroscope nor an orientation the file is read (``gyro_rad_s`` None): the method that needs
   them says so (:func:`analysis.io.imu.require_signals`).
 * ``Mag_X Mag_Y Mag_Z``: magnetic field in arbitrary units normalised to the field magnitude
@@ -68,7 +68,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from analysis.core.imu import ImuSeries, gyro_from_orientation
+from analysis.core.sensors.imu import ImuSeries, gyro_from_orientation
 from analysis.errors import InputError
 from analysis.io._common import NOMINAL_EARTH_FIELD_UT, parse_numeric_rows, read_note, read_text
 
@@ -486,7 +486,7 @@ def _gyro(t: XsensTable, time_s, rate: float, quat, notes: list[str]) -> np.ndar
 
 
 def xsens_series(t: XsensTable, time_s: np.ndarray, rate_hz: float, notes: list[str]) -> ImuSeries:
-    """The one :class:`~analysis.core.imu.ImuSeries` of an Xsens export (section 3.3, "IMU"):
+    """The one :class:`~analysis.core.sensors.imu.ImuSeries` of an Xsens export (section 3.3, "IMU"):
     accelerometer, gyroscope, magnetometer and orientation by the rules of the module
     docstring, on the times ``time_s`` (:func:`xsens_clocks`) at ``rate_hz``."""
     quat, _ = _orientation(t, notes)

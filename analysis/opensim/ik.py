@@ -6,7 +6,7 @@ filter and then processed in OpenSim, with inverse kinematics computed via OpenS
 :mod:`analysis.opensim.scale`).
 
 * :func:`ik_trial` - trial markers -> the project's one marker low-pass
-  (:func:`analysis.core.filtering.filter_markers`: 30 Hz, -3 dB, effective 6th order, zero
+  (:func:`analysis.core.kinematics.filtering.filter_markers`: 30 Hz, -3 dB, effective 6th order, zero
   phase; see that module for why -3 dB) -> anatomical markers only (IMU triads and any other
   labels are dropped and listed in the result) -> TRC in OpenSim's frame
   (:func:`analysis.io.trc.write_trc`) -> :func:`run_ik`.
@@ -42,7 +42,7 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.core.filtering import filter_markers
+from analysis.core.kinematics.filtering import filter_markers
 from analysis.errors import InputError
 from analysis.files import atomic_path
 from analysis.io.markers import MarkerData, read_markers
@@ -271,7 +271,7 @@ def read_ik_outputs(mot_path: str | Path, errors_path: str | Path) -> IKResult:
 def lowpass_for_ik(points_mm: np.ndarray, rate_hz: float, params: dict) -> np.ndarray:
     """The marker low-pass of the truth (paper 3.3) with the settings of ``params['filter']``.
 
-    :func:`analysis.core.filtering.filter_markers` with ``cutoff_hz``, ``design_order``
+    :func:`analysis.core.kinematics.filtering.filter_markers` with ``cutoff_hz``, ``design_order``
     (single-pass order, 3 = effective 6th order), ``correct_cutoff`` (True: -3 dB at the
     cutoff) and ``bridge_gaps`` (``params/opensim.yaml``; the schema fills defaults).
     (N, M, 3) mm in and out.

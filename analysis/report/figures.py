@@ -235,7 +235,7 @@ DATUM_OFFSETS = {
 
 
 def figure_datum_error(pca: pd.DataFrame, truth: str):
-    """Datum error per analysed trial for each datum (:mod:`analysis.core.datum`).
+    """Datum error per analysed trial for each datum (:mod:`analysis.core.datum.resolve`).
 
     One panel per estimator (simIMU, IMU); per datum the trials' mean error of the absolute
     angle, ``mean(estimate - truth)`` (deg, minus the PCA stage's ``offset_*`` columns), as

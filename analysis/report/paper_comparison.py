@@ -34,7 +34,7 @@ PAPER_TERMS = {
 TRUTH = "truth is OpenSim IK with this project's own model (not gait2392) on synthetic markers"
 
 
-#: Table 1's absolute-RMSE columns with the auto and static datums (analysis.core.datum):
+#: Table 1's absolute-RMSE columns with the auto and static datums (analysis.core.datum.resolve):
 #: column -> (label, one row per subject as well as the Total)
 DATUM_COLUMNS = {
     "rmse_abs_auto_simimu_deg": ("absolute RMSE simIMU, auto datum", True),
@@ -45,7 +45,7 @@ DATUM_COLUMNS = {
 NOT_IN_PAPER = "not reported (the paper keeps eq. 3's datum)"
 DATUM_REASON = {
     "auto": "anatomical zero (straight leg) from the recording alone: quiet upright stance, "
-    "else the stride-minimum extension of gait (literature value), analysis/core/datum.py",
+    "else the stride-minimum extension of gait (literature value), analysis/core/datum/resolve.py",
     "static": "zero at the subject's standing trial; the housings slip on the skin from trial to "
     "trial (a random walk, params/cohort_world.yaml placement), and the standing trial's datum "
     "carries that slip to every later trial",
@@ -94,7 +94,7 @@ def datum_rows(t1: pd.DataFrame | None) -> list[dict]:
             pattern="yes" if auto["opensim"] < paper["opensim"] else "no",
             reason="the authors' later factor-graph method (McGrath & Stirling 2020, Sensors "
             "20:6887) estimates the segments instead; here the datum comes from the recording's "
-            "own physics (analysis/core/datum.py)",
+            "own physics (analysis/core/datum/resolve.py)",
         )
     )
     return rows

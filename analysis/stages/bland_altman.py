@@ -18,7 +18,7 @@ TABLE1_COLUMNS = {
     "rmse0_simseel_deg": "RMSE0 (simSeel)",
     "rmse_abs_simimu_deg": "Absolute RMSE (simIMU)",
     # beside the paper's datum (eq. 3 as published): the auto and static datums
-    # (analysis.core.datum); the paper reports none of these
+    # (analysis.core.datum.resolve); the paper reports none of these
     "rmse_abs_auto_simimu_deg": "Absolute RMSE (simIMU, auto datum)",
     "rmse_abs_static_simimu_deg": "Absolute RMSE (simIMU, static datum)",
     "rmse_abs_auto_imu_deg": "Absolute RMSE (IMU, auto datum)",

@@ -15,7 +15,7 @@ from analysis.core.circumferential import (
     static_thigh_width_to_length,
     trial_circumferential,
 )
-from analysis.core.filtering import filter_markers
+from analysis.core.kinematics.filtering import filter_markers
 from analysis.errors import InputError
 from analysis.ingest.store import read_ingested
 from analysis.io.manifest import manifest_file

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from analysis.core.simimu import SimulatedIMU, simulated_imu
+from analysis.core.sensors.simimu import SimulatedIMU, simulated_imu
 from analysis.errors import InputError
 from analysis.files import read_results, write_result
 from analysis.ingest.store import IngestedTrial

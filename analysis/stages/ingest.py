@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from analysis.core.filtering import filter_markers
+from analysis.core.kinematics.filtering import filter_markers
 from analysis.errors import InputError
 from analysis.ingest import trial as ingest_trials
 from analysis.ingest.detectors import DEFAULT_PARAMS

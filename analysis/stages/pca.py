@@ -6,7 +6,7 @@ downsampled to 100 Hz"): the measured-IMU estimate, computed at 128 Hz on the sy
 clock, is interpolated onto those frames. Errors are eq. 4's absolute and zero-mean RMSE
 against both truths.
 
-Absolute-angle datums (:mod:`analysis.core.datum`): every estimate is computed once with the
+Absolute-angle datums (:mod:`analysis.core.datum.resolve`): every estimate is computed once with the
 paper's datum (eq. 3 as published: the ``simIMU``/``IMU`` series and the ``rmse_abs_deg``
 column, Table 1's "Absolute RMSE"), and the same call also returns the ``auto`` datum (from
 the recording alone) and, where the manifest lists the subject's standing trial
@@ -26,17 +26,17 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from analysis.core.datum import unavailable_datum
+from analysis.core.datum.resolve import unavailable_datum
 from analysis.core.estimate import (
     flexion_from_imus,
     flexion_from_triads,
 )
 from analysis.core.flexion import FlexionResult
-from analysis.core.imu import ImuSeries
-from analysis.core.metrics import rmse
+from analysis.core.kinematics.metrics import rmse
+from analysis.core.kinematics.rotations import wrap_deg
 from analysis.core.options import MethodOptions, StaticRecording
-from analysis.core.rotations import wrap_deg
-from analysis.core.sign import sign_agreement
+from analysis.core.sensors.imu import ImuSeries
+from analysis.core.sign.decide import sign_agreement
 from analysis.errors import AxisError, InputError
 from analysis.ingest.recording import recording_on_vicon, sensor_labels, static_imus
 from analysis.ingest.store import IngestedTrial, read_ingested
@@ -55,7 +55,7 @@ class TrialEstimate:
     flexion_deg: np.ndarray  # (N,) on IngestedTrial.time_s, the paper's datum
     result: FlexionResult | None
     error: str  # why there is no estimate ("" when there is)
-    datums: dict = field(default_factory=dict)  # method -> analysis.core.datum.DatumResult
+    datums: dict = field(default_factory=dict)  # method -> analysis.core.datum.resolve.DatumResult
 
     def with_datum(self, method: str) -> np.ndarray:
         """The series with datum ``method`` ("paper", "auto", "static"): ``wrap(paper - value)``,
@@ -143,7 +143,7 @@ def estimate_simimu(tr: IngestedTrial, params: dict, static: dict | None = None)
 
 
 def imu_series(tr: IngestedTrial, segment: str) -> ImuSeries:
-    """One sensor of an ingested trial as an :class:`~analysis.core.imu.ImuSeries`
+    """One sensor of an ingested trial as an :class:`~analysis.core.sensors.imu.ImuSeries`
     (times on the Vicon clock; a signal the IMU file lacks is None)."""
     d = tr.imu[segment]
     return ImuSeries(
@@ -215,7 +215,7 @@ def _estimate_imu(manifest, tr: IngestedTrial, params: dict, static) -> TrialEst
 
 
 # ------------------------------------------------------------------------------ PCA stage
-#: the datums beside the paper's (analysis.core.datum)
+#: the datums beside the paper's (analysis.core.datum.resolve)
 EXTRA_DATUMS = ("auto", "static")
 
 
@@ -246,7 +246,7 @@ def pca_subject(
     Returns ``(per_trial, series)``: per trial × estimator × truth source the absolute and
     zero-mean RMSE (eq. 4), N, mean offset, axis in frames A and B, PC1 quality, sign rule and
     margin, the truth-free cross-check of the two estimators' signs (``r_with_other_estimator``
-    and ``sign_agreement``, :func:`analysis.core.sign.sign_agreement`), and the ``auto``/``static`` datums' columns (:func:`datum_columns`); and the
+    and ``sign_agreement``, :func:`analysis.core.sign.decide.sign_agreement`), and the ``auto``/``static`` datums' columns (:func:`datum_columns`); and the
     per-frame series (trial, time_s, truth_opensim, truth_generator, simIMU, IMU in the paper's
     datum, and ``<estimator>_auto`` / ``<estimator>_static``) on the Vicon frames inside the
     trial bounds. The static recordings are read once (:func:`static_recordings`).

@@ -10,10 +10,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from analysis.core.metrics import rmse
-from analysis.core.pca import estimate_axis, flexion_from_axes, relative_angular_velocity
-from analysis.core.rotations import quat_wxyz_to_matrix
-from analysis.core.seel import seel_axis
+from analysis.core.axis.pca import estimate_axis, flexion_from_axes, relative_angular_velocity
+from analysis.core.axis.seel import seel_axis
+from analysis.core.kinematics.metrics import rmse
+from analysis.core.kinematics.rotations import quat_wxyz_to_matrix
 from analysis.errors import AxisError, InputError
 from analysis.ingest.store import read_ingested
 from analysis.layout import ingest_path

@@ -11,7 +11,7 @@ paper reports it (section 4.1, Figure 5):
 **Sign convention (used everywhere in this module):** ``difference = estimate - truth``
 (the usual "new method minus reference" of Bland & Altman). This is the *negative* of the
 paper's eq. 4a residual ``delta = theta_OpenSim - theta_estimated`` (used by
-:mod:`analysis.core.metrics` for RMSE, where the sign does not matter). A positive bias means the
+:mod:`analysis.core.kinematics.metrics` for RMSE, where the sign does not matter). A positive bias means the
 IMU method reads more flexion than the truth.
 
 Pooling (section 3.5): "All of the knee angles ... were concatenated" -- pooled statistics

@@ -1,17 +1,17 @@
 """analysis.core.flexion.knee_flexion end to end: the bookkeeping of the applied sign
-(``sign_factor``) and of the evidence (the steps have their own tests: tests/core/test_pca.py,
-tests/core/test_sign.py)."""
+(``sign_factor``) and of the evidence (the steps have their own tests: tests/core/axis/test_pca.py,
+tests/core/sign/test_decide.py)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
+from analysis.core.axis.pca import flexion_from_axes, pca_axes
 from analysis.core.flexion import knee_flexion
-from analysis.core.geometry import geometry_from_poses
-from analysis.core.pca import flexion_from_axes, pca_axes
-from analysis.core.rotations import matrix_to_quat_wxyz
-from analysis.core.sign import PRECEDENCE
+from analysis.core.kinematics.geometry import geometry_from_poses
+from analysis.core.kinematics.rotations import matrix_to_quat_wxyz
+from analysis.core.sign.decide import PRECEDENCE
 from tests.synthetic import make_leg
 
 

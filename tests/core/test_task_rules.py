@@ -1,6 +1,6 @@
 """The evidence non-gait tasks carry, on the synthetic motions: the task sign rules
-(analysis.core.sign_rules), the straight-leg veto of the decision (analysis.core.sign) and the
-motion-aware datum evidence (analysis.core.datum_evidence).
+(analysis.core.sign.rules), the straight-leg veto of the decision (analysis.core.sign.decide) and the
+motion-aware datum evidence (analysis.core.datum.evidence).
 
 Each motion of tests/synthetic.py goes through the estimation on both paths (the paper's datum)
 and the motion classifier; the truth decides which of the estimate's two signs is right (its
@@ -17,12 +17,12 @@ from functools import cache
 import numpy as np
 import pytest
 
-from analysis.core import datum_evidence as DE
-from analysis.core import sign as S
-from analysis.core import sign_rules as R
-from analysis.core import vertical as V
-from analysis.core.motion import MotionInputs, classify_motion
-from analysis.core.rotations import quat_wxyz_to_matrix, wrap_deg
+from analysis.core.datum import evidence as DE
+from analysis.core.kinematics import vertical as V
+from analysis.core.kinematics.rotations import quat_wxyz_to_matrix, wrap_deg
+from analysis.core.motion.classify import MotionInputs, classify_motion
+from analysis.core.sign import decide as S
+from analysis.core.sign import rules as R
 from tests.synthetic import PATHS, estimate_path, make_motion
 
 PLACEMENTS = ("lateral", "anterior-both")
@@ -38,7 +38,7 @@ def _task_sign_evidence(theta, tl):
 
 
 def _datum_evidence(theta, tl, vert, tilt, axis_a, axis_b, u_a, u_b):
-    """The motion-aware datum evidence in auto_datum's order (analysis.core.datum._evidence)."""
+    """The motion-aware datum evidence in auto_datum's order (analysis.core.datum.resolve._evidence)."""
     return [
         DE.quiet_upright_evidence(vert, axis_a, axis_b, u_a, u_b, tl),
         DE.walking_datum(theta, tl),
@@ -258,7 +258,7 @@ def test_the_walking_datum_reads_the_strides_of_a_stepped_turn():
     """A timed up-and-go's walks are split by the turn into short walking windows with one
     whole stride each; the turn's steps are strides too, so the walking datum reads them (the
     cohort's trials fell back to the flagged most-extended rule without them)."""
-    from analysis.core.motion import CODE, MotionTimeline
+    from analysis.core.motion.classify import CODE, MotionTimeline
 
     rate, stride_s = 100.0, 1.1
     t = np.arange(int(12.0 * rate)) / rate

@@ -8,7 +8,7 @@ import itertools
 import numpy as np
 import pytest
 
-from analysis.core.orientation import ORIENTATIONS
+from analysis.core.sensors.orientation import ORIENTATIONS
 from analysis.errors import InputError
 from analysis.factorial.design import FACTORS, cell_seed, cells, fingerprint, load_design
 from analysis.layout import ROOT

@@ -8,13 +8,13 @@ import pandas as pd
 import pytest
 from scipy.spatial.transform import Rotation
 
-from analysis.core.filtering import (
+from analysis.core.kinematics.filtering import (
     butter_zero_phase_sos,
     fill_gaps,
     filter_markers,
     zero_phase_response,
 )
-from analysis.core.rotations import body_angular_velocity
+from analysis.core.kinematics.rotations import body_angular_velocity
 from analysis.ingest.detectors import (
     DEFAULT_PARAMS,
     G_M_S2,

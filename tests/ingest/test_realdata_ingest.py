@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.signal import welch
 
-from analysis.core.filtering import fill_gaps
+from analysis.core.kinematics.filtering import fill_gaps
 from analysis.ingest.detectors import DEFAULT_PARAMS
 from analysis.ingest.trial import ingest_markers
 from analysis.io.markers import gap_statistics, read_markers

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from imu_corpus import truth
 
-from analysis.core.imu import ImuSeries
+from analysis.core.sensors.imu import ImuSeries
 from analysis.errors import InputError
 from analysis.io.c3d import read_c3d, write_c3d
 from analysis.io.c3d_imu import read_c3d_imu

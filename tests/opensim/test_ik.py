@@ -10,7 +10,7 @@ from analysis.errors import InputError  # noqa: E402
 
 osim = pytest.importorskip("opensim")
 
-from analysis.core.filtering import filter_markers  # noqa: E402
+from analysis.core.kinematics.filtering import filter_markers  # noqa: E402
 from analysis.io.c3d import write_c3d  # noqa: E402
 from analysis.io.mot import read_mot  # noqa: E402
 from analysis.opensim.__main__ import main  # noqa: E402
@@ -68,7 +68,7 @@ def generic(tmp_path_factory):
 
 
 def test_ik_lowpass_is_the_one_filter_minus_3db_at_30hz():
-    """The truth's low-pass is analysis.core.filtering.filter_markers: zero phase, effective
+    """The truth's low-pass is analysis.core.kinematics.filtering.filter_markers: zero phase, effective
     6th order, -3 dB at 30 Hz (Winter's double-pass correction; -6 dB uncorrected)."""
     fs = 1000.0
     t = np.arange(8000) / fs

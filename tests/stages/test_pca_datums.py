@@ -7,8 +7,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from analysis.core.datum import DatumResult
-from analysis.core.rotations import wrap_deg
+from analysis.core.datum.resolve import DatumResult
+from analysis.core.kinematics.rotations import wrap_deg
 from analysis.io.c3d import write_c3d
 from analysis.io.manifest import build_manifest
 from analysis.stages.bland_altman import TABLE1_COLUMNS, table1

@@ -16,9 +16,9 @@ import numpy as np
 import pandas as pd
 
 from analysis.core.estimate import flexion_from_imus
-from analysis.core.metrics import rmse
+from analysis.core.kinematics.metrics import rmse
 from analysis.core.options import MethodOptions
-from analysis.core.orientation import ORIENTATIONS
+from analysis.core.sensors.orientation import ORIENTATIONS
 from analysis.errors import AxisError, InputError
 from analysis.ingest.store import IngestedTrial
 from analysis.stages.common import read_truth, truth_on

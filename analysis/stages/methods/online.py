@@ -1,6 +1,6 @@
 """Stage 10, the online axis (section 4.3's "filter-based estimator ... estimated over time").
 
-The online axis (:class:`analysis.core.online.OnlineAxis`) against the batch axis of the same
+The online axis (:class:`analysis.core.axis.online.OnlineAxis`) against the batch axis of the same
 samples: convergence time and the angle's zero-mean RMSE (:func:`online_trial`), on the cohort's
 measured IMUs, the public walking trial's triads (:func:`realdata_online`) and an exact synthetic
 hinge (:func:`synthetic_gait_online`); the figure's example series (:func:`online_example`).
@@ -13,10 +13,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from analysis.core.axis.online import OnlineAxis, convergence_time_s, forgetting_factor
 from analysis.core.estimate import flexion_from_imus, flexion_from_triads
-from analysis.core.filtering import PAPER_LOWPASS_HZ
-from analysis.core.metrics import rmse
-from analysis.core.online import OnlineAxis, convergence_time_s, forgetting_factor
+from analysis.core.kinematics.filtering import PAPER_LOWPASS_HZ
+from analysis.core.kinematics.metrics import rmse
 from analysis.core.options import MethodOptions
 from analysis.ingest.store import read_ingested
 from analysis.layout import ingest_path
@@ -108,9 +108,9 @@ def synthetic_gait_online(
     seed: int = 7, duration_s: float = 60.0, tau_s: float = ONLINE_TAU_S
 ) -> dict:
     """Online vs batch axis on the exact synthetic hinge's gait-like motion
-    (:func:`analysis.core.synthetic_hinge.hinge_trial`, 100 Hz, 0.5 deg/s gyroscope noise)."""
+    (:func:`analysis.cohort.hinge.hinge_trial`, 100 Hz, 0.5 deg/s gyroscope noise)."""
+    from analysis.cohort.hinge import hinge_trial
     from analysis.core.flexion import knee_flexion
-    from analysis.core.synthetic_hinge import hinge_trial
 
     h = hinge_trial(
         seed=seed, duration_s=duration_s, rate_hz=100.0, gyro_noise_rad_s=np.deg2rad(0.5)

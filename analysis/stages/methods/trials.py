@@ -29,11 +29,11 @@ import pandas as pd
 
 from analysis.core.circumferential import axis_error_deg
 from analysis.core.estimate import flexion_from_imus, flexion_from_triads
-from analysis.core.imu import ImuSeries
-from analysis.core.metrics import rmse
+from analysis.core.kinematics.metrics import rmse
+from analysis.core.kinematics.rotations import frame_alignment, wrap_deg
 from analysis.core.options import AXES, MethodOptions
-from analysis.core.orientation import ORIENTATIONS
-from analysis.core.rotations import frame_alignment, wrap_deg
+from analysis.core.sensors.imu import ImuSeries
+from analysis.core.sensors.orientation import ORIENTATIONS
 from analysis.errors import AxisError, InputError
 from analysis.ingest.recording import recording_on_vicon, sensor_labels
 from analysis.ingest.store import IngestedTrial, read_ingested
@@ -92,7 +92,7 @@ def _e_axis(tr: IngestedTrial, params: dict, axis_triad_b: np.ndarray) -> float:
 
 def _imu_to_triad(tr: IngestedTrial, params: dict, shank: ImuSeries) -> np.ndarray:
     """Constant rotation shank IMU frame -> shank triad frame, from the two angular velocities
-    on the Vicon frames (:func:`analysis.core.rotations.frame_alignment`)."""
+    on the Vicon frames (:func:`analysis.core.kinematics.rotations.frame_alignment`)."""
     sh = triad_imu(tr, params["shank_triad"])
     g = np.column_stack(
         [

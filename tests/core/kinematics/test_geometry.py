@@ -1,0 +1,74 @@
+"""Joint geometry from the data alone (analysis.core.kinematics.geometry): the accelerometer joint position
+under strap vibration, and the straight-leg angle of given knee-centre -> sensor vectors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from analysis.core.axis.pca import pca_axes, segment_frame
+from analysis.core.kinematics.geometry import (
+    SegmentGeometry,
+    geometry_from_accelerometers,
+    geometry_from_poses,
+    straight_leg_angle,
+)
+from tests.synthetic import make_leg
+
+
+def _vibrate(h, rate_hz, seed=3):
+    """Housing vibration on the soft tissue (not segment motion): 0.35 deg and 0.6 mm at
+    12-20 Hz on each housing (the generator's strap wobble / heel-strike ringing sizes),
+    added consistently to the gyroscope, its derivative and the accelerometer."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(h["gyro_a"].shape[0]) / rate_hz
+    out = dict(h)
+    for seg in ("a", "b"):
+        f = rng.uniform(12.0, 20.0)
+        w = 2 * np.pi * f
+        n_rot, n_tr = (v / np.linalg.norm(v) for v in rng.normal(size=(2, 3)))
+        ang = np.deg2rad(0.35) * np.sin(w * t + rng.uniform(0, 6.3))
+        disp = 0.6e-3 * np.sin(w * t + rng.uniform(0, 6.3))
+        out[f"gyro_{seg}"] = h[f"gyro_{seg}"] + np.gradient(ang, t)[:, None] * n_rot
+        out[f"acc_{seg}"] = h[f"acc_{seg}"] - (w**2 * disp)[:, None] * n_tr
+    return out
+
+
+def _theta0_error(h, geom):
+    """Straight-leg angle of ``geom`` minus that of the exact marker geometry (deg)."""
+    ref = geometry_from_poses(h["d_g_a"], h["p_a"], h["d_g_b"], h["p_b"])
+    ax = pca_axes(h["d_g_a"], h["d_g_b"], h["gyro_a"], h["gyro_b"], "B")  # exact hinge: exact
+    d1, _ = segment_frame(ax.axis_a)
+    d2, _ = segment_frame(ax.axis_b)
+    e = straight_leg_angle(geom, d1, d2) - straight_leg_angle(ref, d1, d2)
+    return float((e + 180) % 360 - 180)
+
+
+@pytest.mark.parametrize("rate_hz", [64.0, 128.0, 200.0])
+def test_accelerometer_joint_position_low_pass_against_vibration(rate_hz):
+    h = make_leg("tug", "anterior-both", seed=2, rate_hz=rate_hz)
+    clean = geometry_from_accelerometers(
+        h["d_g_a"], h["gyro_a"], h["acc_a"], h["d_g_b"], h["gyro_b"], h["acc_b"], rate_hz
+    )
+    assert abs(_theta0_error(h, clean)) < 2.0
+    v = _vibrate(h, rate_hz)
+    args = (v["d_g_a"], v["gyro_a"], v["acc_a"], v["d_g_b"], v["gyro_b"], v["acc_b"], rate_hz)
+    raw = geometry_from_accelerometers(*args, lowpass_hz=None)
+    filt = geometry_from_accelerometers(*args)
+    err_raw, err_filt = abs(_theta0_error(h, raw)), abs(_theta0_error(h, filt))
+    # unfiltered, differentiating the vibrating gyroscope ruins the joint position (tens of
+    # degrees on the straight leg); low-passed, the error stays within a few degrees
+    assert err_filt < 5.0 and err_raw > 3 * err_filt, (err_raw, err_filt)
+
+
+def test_straight_leg_angle_of_known_vectors():
+    # segment frames = sensor frames (axis z); thigh sensor 20 cm up and 8 cm anterior (x),
+    # shank sensor 15 cm down: theta0 = atan(8/20) toward flexion from the collinear angle
+    eye = np.eye(3)
+    g = SegmentGeometry(np.array([0.08, 0.20, 0.0]), np.array([0.0, -0.15, 0.0]), "t", 0.0, 1)
+    th0 = straight_leg_angle(g, eye, eye)
+    assert th0 == pytest.approx(np.degrees(np.arctan2(0.20, 0.08)) + 180 - (-90) - 360)
+    assert abs(abs(th0) - np.degrees(np.arctan(0.08 / 0.20))) < 1e-9
+    # a vector along the axis has no straight-leg angle
+    bad = SegmentGeometry(np.array([0.0, 0.0, 0.2]), np.array([0.0, -0.15, 0.0]), "t", 0.0, 1)
+    assert np.isnan(straight_leg_angle(bad, eye, eye))
