@@ -48,6 +48,7 @@ from analysis.io.imu import (
 from analysis.io.markers import MarkerData, read_markers
 
 __all__ = [
+    "prepared_triads",
     "angle_from_markers",
     "angle_from_marker_data",
     "angle_from_imu",
@@ -71,7 +72,7 @@ def _sha256(path: Path) -> str:
     return h.hexdigest()
 
 
-def _triad_arrays(
+def prepared_triads(
     md: MarkerData, thigh: Sequence[str], shank: Sequence[str], lowpass_hz: float
 ) -> tuple[list[np.ndarray], list[np.ndarray]]:
     """The two triads' (N, 3) trajectories after the ingest's preparation (short gaps filled,
@@ -108,9 +109,9 @@ def angle_from_marker_data(
     raises InputError (unknown label, too few usable frames, bad datum option) or AxisError
     (axis undefined).
     """
-    tri_t, tri_s = _triad_arrays(md, thigh, shank, lowpass_hz)
+    tri_t, tri_s = prepared_triads(md, thigh, shank, lowpass_hz)
     if static_md is not None:
-        st_t, st_s = _triad_arrays(static_md, thigh, shank, lowpass_hz)
+        st_t, st_s = prepared_triads(static_md, thigh, shank, lowpass_hz)
         where = str(options.static_path or static_md.source)
         options = replace(options, static=StaticRecording(st_t, st_s, static_md.rate_hz, where))
     start = float(getattr(md, "start_time_s", 0.0))
