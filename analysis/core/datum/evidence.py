@@ -297,6 +297,12 @@ def quiet_upright_evidence(
     return standing_evidence(vertical, axis_a, axis_b, u_a, u_b, select=select)
 
 
+def _still(timeline: MotionTimeline, mask: np.ndarray) -> np.ndarray:
+    """``mask`` and the timeline's slow samples (a standing that still moves, between two rises,
+    is no datum)."""
+    return mask if timeline.slow is None else mask & timeline.slow
+
+
 def standing_datum(
     tilt: Vertical,
     axis_a: np.ndarray,
@@ -314,7 +320,7 @@ def standing_datum(
     everywhere = replace(tilt, quiet=np.ones_like(tilt.quiet, dtype=bool))
     e = standing_evidence(
         everywhere, axis_a, axis_b, u_a, u_b, rule="standing",
-        select=timeline.mask("quiet-standing", "standing"),
+        select=_still(timeline, timeline.mask("quiet-standing", "standing")),
     )  # fmt: skip
     return replace(e, uncertainty_deg=float(np.hypot(e.uncertainty_deg, RELAXED_STANDING_SD_DEG)))
 

@@ -52,6 +52,7 @@ from analysis.core.motion.features import (
     POSTURE_LOWPASS_HZ,
     REFINE_MIN_STANDING_S,
     REFINE_MIN_STRIDES,
+    SHANK_REST_MAX_DEG,
     SHANK_UPRIGHT_MAX_DEG,
     UPRIGHT_MAX_DEG,
     MotionInputs,
@@ -63,6 +64,8 @@ from analysis.core.motion.features import (
     inclination_deg,
     jump_mask,
     label_runs,
+    lone_swing_window,
+    lone_swings,
     lowpass,
     mean_vertical_axes,
     posture_passages,
@@ -100,7 +103,9 @@ class MotionTimeline:
         the subject stands). thigh_inclination_deg / shank_inclination_deg : (N,) the segment
         inclinations used (NaN without a long axis). cadence_spm : (N,) cadence of the gait
         stride a sample is in (NaN elsewhere). notes : one line each (long-axis source, what
-        could not be classified and why).
+        could not be classified and why). slow : (N,) bool, the samples whose segments turn
+        slowly and whose knee moves little (relaxed standing's stillness, what a standing
+        datum needs; None when not computed).
     """
 
     rate_hz: float
@@ -111,6 +116,7 @@ class MotionTimeline:
     shank_inclination_deg: np.ndarray | None = None
     cadence_spm: np.ndarray | None = None
     notes: tuple[str, ...] = ()
+    slow: np.ndarray | None = None
 
     def mask(self, *labels: str) -> np.ndarray:
         """(N,) bool: samples labelled one of ``labels`` (names of :data:`LABELS`)."""
@@ -182,6 +188,11 @@ def motion_inputs_from_orientations(
 
 
 # ----------------------------------------------------------------------------- assembly
+#: the shortest standing label (s): the standing between two rises of the real sit-to-stand
+#: trials lasts 0.2-0.6 s (docs/motion.md); shorter runs are the edges of a passage
+STANDING_MIN_S = 0.2
+
+
 @dataclass(frozen=True)
 class _Features:
     """Everything :func:`classify_motion` derives from the inputs (per sample unless said)."""
@@ -222,7 +233,30 @@ def _axis_tilt_deg(inputs: MotionInputs) -> float:
     return float(np.degrees(np.arcsin(np.clip(np.median(c), 0.0, 1.0)))) if c.size else np.nan
 
 
-def _long_axes(inputs: MotionInputs, gait, strides: int, standing, rate_hz: float):
+def _geometry_axes(inputs: MotionInputs, rest: np.ndarray):
+    """The joint geometry's long axes (:func:`segment_long_axes`), the shank's checked against
+    the mean vertical of the ``rest`` samples (:data:`SHANK_REST_MAX_DEG`: the shank is near
+    vertical at rest, standing or seated) and replaced by it when the geometry is missing or
+    far from it; and a note ("" when the geometry stands)."""
+    la, lb = segment_long_axes(inputs.axis_a, inputs.axis_b, inputs.u_a, inputs.u_b)
+    if not np.any(rest):
+        return la, lb, ""
+    _, rb = mean_vertical_axes(inputs, rest)
+    if rb is None:
+        return la, lb, ""
+    if lb is None:
+        return la, rb, "shank long axis: mean vertical at rest (no joint geometry)"
+    ang = float(np.degrees(np.arccos(np.clip(lb @ rb, -1.0, 1.0))))
+    if ang <= SHANK_REST_MAX_DEG:
+        return la, lb, ""
+    return (
+        la,
+        rb,
+        f"shank long axis: mean vertical at rest (the joint geometry's is {ang:.0f} deg from it)",
+    )
+
+
+def _long_axes(inputs: MotionInputs, gait, strides: int, standing, rate_hz: float, geom_axes):
     """The long axes used and a note: the mean vertical over gait (at least
     :data:`REFINE_MIN_STRIDES` strides: mean inclinations ~10 deg, Perry & Burnfield 2010;
     found without the geometry), else over quiet upright standing (at least
@@ -234,7 +268,7 @@ def _long_axes(inputs: MotionInputs, gait, strides: int, standing, rate_hz: floa
     tilt = _axis_tilt_deg(inputs)
     if not tilt <= KNEE_AXIS_MAX_TILT_DEG:
         return None, None, f"knee axis {tilt:.0f} deg from horizontal (median): postures unknown"
-    la, lb = segment_long_axes(inputs.axis_a, inputs.axis_b, inputs.u_a, inputs.u_b)
+    la, lb, shank_note = geom_axes
     if strides >= REFINE_MIN_STRIDES:
         ga, gb = mean_vertical_axes(inputs, gait)
         if ga is not None and gb is not None:
@@ -246,7 +280,8 @@ def _long_axes(inputs: MotionInputs, gait, strides: int, standing, rate_hz: floa
             return sa, sb, f"long axes: mean vertical over {sec:.1f} s of quiet standing"
     if la is None or lb is None:
         return la, lb, "no long axis (no joint geometry, too little gait): postures unknown"
-    return la, lb, "long axes: joint geometry (knee centre -> sensor vectors)"
+    note = "long axes: joint geometry (knee centre -> sensor vectors)"
+    return la, lb, note + ("; " + shank_note if shank_note else "")
 
 
 def _features(inputs: MotionInputs, rate_hz: float) -> _Features:
@@ -259,24 +294,32 @@ def _features(inputs: MotionInputs, rate_hz: float) -> _Features:
     def incl(up, axis):
         return lowpass(inclination_deg(up, axis)[:, None], POSTURE_LOWPASS_HZ, rate_hz)[:, 0]
 
-    la, lb = segment_long_axes(inputs.axis_a, inputs.axis_b, inputs.u_a, inputs.u_b)
+    quiet, slow = stillness(inputs, rate_hz, knee)
+    geom_axes = _geometry_axes(inputs, slow)
+    la, lb = geom_axes[:2]
     thigh, shank = incl(inputs.up_a, la), incl(inputs.up_b, lb)
     swing = swing_rate(inputs, rate_hz)
     pk, valid, dt = gait_strides(swing, knee, rate_hz)
     gait_codes, cadence, peaks, strides = gait_labels(pk, valid, dt, n, rate_hz)
-    gait = gait_codes > 0
-    quiet, slow = stillness(inputs, rate_hz, knee)
-    standing = (thigh <= UPRIGHT_MAX_DEG) & (shank <= SHANK_UPRIGHT_MAX_DEG) & quiet & ~gait
-    standing = _min_runs(standing, win_samples(MIN_QUIET_UPRIGHT_S, rate_hz))
-    la, lb, note = _long_axes(inputs, gait, strides, standing, rate_hz)
-    thigh, shank = incl(inputs.up_a, la), incl(inputs.up_b, lb)
-    pitch = sagittal_pitch_deg(inputs.up_a, inputs.axis_a, la)
+    lone = lone_swings(swing, knee, thigh, (pk, valid), quiet, rate_hz)
     heading = heading_rate_deg_s(inputs, rate_hz)
     turn_list = turns(heading, rate_hz)
     turning = np.zeros(n, bool)
     for a, b, _ in turn_list:
         turning[a:b] = True
-    posture, passages = posture_passages(thigh, knee, gait, rate_hz, turning, pitch)
+    walks = [lone_swing_window(int(p), quiet, rate_hz) for p in lone]
+    keep = [not turning[seg].any() for seg in walks]  # a step of a turn is no walk
+    lone = lone[np.asarray(keep, bool)] if lone.size else lone
+    for seg in (w for w, k in zip(walks, keep, strict=True) if k):  # a walk of one stride
+        gait_codes[seg] = np.where(gait_codes[seg] > 0, gait_codes[seg], CODE["walking"])
+    peaks = np.sort(np.concatenate([peaks, lone])).astype(int)
+    gait = gait_codes > 0
+    standing = (thigh <= UPRIGHT_MAX_DEG) & (shank <= SHANK_UPRIGHT_MAX_DEG) & quiet & ~gait
+    standing = _min_runs(standing, win_samples(MIN_QUIET_UPRIGHT_S, rate_hz))
+    la, lb, note = _long_axes(inputs, gait, strides, standing, rate_hz, geom_axes)
+    thigh, shank = incl(inputs.up_a, la), incl(inputs.up_b, lb)
+    pitch = sagittal_pitch_deg(inputs.up_a, inputs.axis_a, la)
+    posture, passages = posture_passages(thigh, knee, gait, rate_hz, turning, pitch, shank)
     takeoff, landing = flights(inputs, rate_hz)
     jump = jump_mask(takeoff, landing, quiet, rate_hz)
     passages = _drop_countermovements(posture, passages, jump)
@@ -300,14 +343,33 @@ def _drop_countermovements(posture: dict, passages: list, jump: np.ndarray) -> l
     return keep
 
 
+def _between_passages(upright: np.ndarray, posture: dict) -> np.ndarray:
+    """(N,) bool: the runs of ``upright`` whose neighbours on both sides are samples of a
+    sit-to-stand, stand-to-sit or squat (``posture`` masks of :func:`posture_passages`)."""
+    passage = posture["sit-to-stand"] | posture["stand-to-sit"] | posture["squat"]
+    out = np.zeros(upright.size, bool)
+    for a, b in zip(*true_runs(upright), strict=True):
+        if a > 0 and b < upright.size and passage[a - 1] and passage[b]:
+            out[a:b] = True
+    return out
+
+
 def _assemble(f: _Features, valid: np.ndarray, rate_hz: float) -> np.ndarray:
-    """One code per sample, by the priority of the module docstring; quiet-standing and
-    standing need :data:`~analysis.core.datum.resolve.MIN_QUIET_UPRIGHT_S` of consecutive samples."""
+    """One code per sample, by the priority of the module docstring; quiet-standing needs
+    :data:`~analysis.core.kinematics.vertical.MIN_QUIET_UPRIGHT_S` of consecutive samples,
+    standing (what is left of an upright dwell, of at least ``UPRIGHT_MIN_S``, once the
+    passages next to it have taken their part) :data:`STANDING_MIN_S`."""
     n = valid.size
     min_len = win_samples(MIN_QUIET_UPRIGHT_S, rate_hz)
     upright = f.posture["upright"] & ~(f.shank > SHANK_UPRIGHT_MAX_DEG)
     codes = np.zeros(n, np.int8)
-    codes[_min_runs(upright & f.slow, min_len)] = CODE["standing"]
+    # standing: an upright dwell that is slow, or that lies between two posture passages
+    # (between two rises or squats the subject stands for half a second while the legs
+    # still move; MotionTimeline.slow says which samples are slow)
+    stand_len = win_samples(STANDING_MIN_S, rate_hz)
+    codes[_min_runs(upright & (f.slow | _between_passages(upright, f.posture)), stand_len)] = CODE[
+        "standing"
+    ]
     codes[_min_runs(upright & f.quiet, min_len)] = CODE["quiet-standing"]
     codes[f.posture["seated"]] = CODE["sitting"]
     gait = f.gait_codes > 0
@@ -317,9 +379,9 @@ def _assemble(f: _Features, valid: np.ndarray, rate_hz: float) -> np.ndarray:
     for lab in ("squat", "sit-to-stand", "stand-to-sit", "jump"):
         codes[f.jump if lab == "jump" else f.posture[lab]] = CODE[lab]
     codes[~valid] = CODE["unknown"]
-    for lab in ("standing", "quiet-standing"):
+    for lab, length in (("standing", stand_len), ("quiet-standing", min_len)):
         m = codes == CODE[lab]
-        codes[m & ~_min_runs(m, min_len)] = CODE["unknown"]
+        codes[m & ~_min_runs(m, length)] = CODE["unknown"]
     return codes
 
 
@@ -443,4 +505,5 @@ def classify_motion(inputs: MotionInputs, rate_hz: float) -> MotionTimeline:
         shank_inclination_deg=f.shank,
         cadence_spm=np.where(f.gait_codes > 0, f.cadence, np.nan),
         notes=f.notes,
+        slow=f.slow,
     )

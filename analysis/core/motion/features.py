@@ -84,6 +84,16 @@ GAIT_MIN_KNEE_RANGE_DEG = 25.0
 #: a gait bout has at least this many consecutive strides (one: two swing peaks; the real
 #: marker walks of the compendium's test data have complete stretches of only 2.0-2.4 s)
 GAIT_MIN_STRIDES = 1
+#: a lone swing (a swing peak with no neighbour a stride away: a walk of one stride, 1-2 s,
+#: as the real short walks of docs/motion.md) is gait when, over LONE_SWING_S = (before,
+#: after) it, the rate's cubic asymmetry reaches MIN_SWING_SKEW, the knee's excursion
+#: GAIT_MIN_KNEE_RANGE_DEG and the thigh stays upright (UPRIGHT_MAX_DEG: a rise from a chair
+#: swings the shank fast too, with the thigh horizontal); it is labelled walking there. The
+#: mid-swing peak comes ~80 % into a ~1.1-s stride (Perry & Burnfield 2010): the window is a
+#: stride each way (the stance and swing before it; the swing's end, the stance through the
+#: other leg's swing and the next push-off after it), stopped short at quiet samples (a walk
+#: that starts or ends in standing). Its cadence is unknown, so it is never running.
+LONE_SWING_S = (1.1, 1.1)
 #: cadence (steps/min) at or above which a stride is running: walking 100-130 (Perry &
 #: Burnfield 2010), distance running usually 150-200 and sprinting higher (Novacheck 1998,
 #: Gait Posture 7:77, reviews running); 145 is between them (engineering: fast walking reaches
@@ -104,12 +114,29 @@ KNEE_AXIS_MAX_TILT_DEG = 30.0
 #: 2002), with the long axis' placement bias (up to ~30 deg toward the other zone) in between
 UPRIGHT_MAX_DEG = 35.0
 SEATED_MIN_DEG = 55.0
+#: at rest, standing or seated on a chair (knee 90-110 deg), the shank is within ~30 deg of
+#: vertical (Schenkman et al. 1990; the real sit-to-stand trials, docs/motion.md): a joint
+#: geometry whose shank long axis is more than this (deg) from the mean vertical of the
+#: slow samples is wrong (an accelerometer joint centre a few cm from the sensor, found
+#: from too little rotation), and that mean vertical is the shank's long axis instead
+SHANK_REST_MAX_DEG = 60.0
+#: a seated dwell has the shank within this (deg) of vertical (median): on a chair the feet
+#: are under or just in front of the knees (the real trials' seated shank: 14-20 deg, the
+#: synthetic cohort's 3 deg), while a deep squat's bottom tilts it forward as the knees travel
+#: over the toes (the synthetic 120-deg squat: 34 deg)
+SEATED_MAX_SHANK_DEG = 30.0
 #: shank inclination (deg) at or below which the shank is upright (standing)
 SHANK_UPRIGHT_MAX_DEG = 45.0
-#: a seated dwell lasts at least this (s) with the thigh still (below MOVING_DEG_S) for at
-#: least SIT_MIN_STILL_S of it; a squat's bottom is the thigh's turning point (engineering)
-SIT_MIN_S = 1.0
-SIT_MIN_STILL_S = 0.5
+#: a seated dwell lasts at least SIT_MIN_S (s; SIT_MIN_EDGE_S where it touches the start or
+#: the end of the recording, a dwell cut short) with the thigh turning slower than
+#: SIT_STILL_DEG_S for at least SIT_MIN_STILL_S of it in all: the thigh rests on the seat
+#: while the trunk leans and the knee moves; a squat's bottom is the thigh's turning point. On
+#: the real sit-to-stand trials (docs/motion.md) seated dwells last 0.9-2.1 s, 0.3-1.4 s of it
+#: slow; the real squats' bottoms pass the seated zone in 0.1-0.7 s, under 0.1 s of it slow
+SIT_MIN_S = 0.9
+SIT_MIN_EDGE_S = 0.5
+SIT_STILL_DEG_S = 10.0
+SIT_MIN_STILL_S = 0.25
 #: an upright dwell lasts at least this (s), so that a rhythm through the zones (cycling) has no
 #: dwells
 UPRIGHT_MIN_S = 0.5
@@ -126,7 +153,11 @@ SQUAT_MIN_KNEE_RANGE_DEG = 40.0
 SQUAT_MIN_THIGH_DEG = 30.0
 #: the thigh or the knee turning at least this fast (deg/s, low-passed at POSTURE_LOWPASS_HZ)
 #: is "moving": the edges of a transition or a squat (quiet-stance sway is < 1 deg/s)
-MOVING_DEG_S = 5.0
+MOVING_DEG_S = 10.0
+#: a passage reaches at most this far (s) into an upright dwell: once the thigh is upright
+#: the subject stands, though the knee and thigh still settle (the real trials' standing,
+#: knees below 30 deg and the hip below 45, begins within ~0.2 s of it; docs/motion.md)
+UPRIGHT_EXTEND_S = 0.2
 #: pauses shorter than this (s) inside a movement are bridged (the momentary stop of the
 #: thigh at seat-off, engineering)
 MOVING_BRIDGE_S = 0.3
@@ -386,6 +417,52 @@ def gait_strides(
     return pk, valid, dt
 
 
+def lone_swing_window(peak: int, quiet: np.ndarray, rate_hz: float) -> slice:
+    """The samples a lone swing's walk covers: :data:`LONE_SWING_S` around ``peak``, short of
+    the nearest ``quiet`` (N,) samples on either side."""
+    n = quiet.size
+    before, after = (win_samples(x, rate_hz) for x in LONE_SWING_S)
+    a, b = max(0, peak - before), min(n, peak + after + 1)
+    q = np.nonzero(quiet[a:peak])[0]
+    a = a + int(q[-1]) + 1 if q.size else a
+    q = np.nonzero(quiet[peak:b])[0]
+    b = peak + int(q[0]) if q.size else b
+    return slice(a, b)
+
+
+def lone_swings(
+    z_rad_s: np.ndarray,
+    knee_deg: np.ndarray,
+    thigh_deg: np.ndarray,
+    strides: tuple[np.ndarray, np.ndarray],
+    quiet: np.ndarray,
+    rate_hz: float,
+) -> np.ndarray:
+    """The swing peaks of :func:`gait_strides` (``strides = (peaks, valid)``) that belong to
+    no valid stride and look like one gait swing (:data:`LONE_SWING_S`: a fast, asymmetric
+    shank rotation, the knee flexing :data:`GAIT_MIN_KNEE_RANGE_DEG`, the thigh upright;
+    Aminian et al. 2002's mid-swing peak). Sample indices (K,)."""
+    pk, valid = strides
+    pk = np.asarray(pk, int)
+    in_stride = np.zeros(pk.size, bool)
+    if pk.size > 1:
+        in_stride[:-1] |= valid
+        in_stride[1:] |= valid
+    z = np.nan_to_num(np.asarray(z_rad_s, float), nan=0.0)
+    out = []
+    for p in pk[~in_stride]:  # loop over lone peaks
+        seg = lone_swing_window(int(p), quiet, rate_hz)
+        k = np.asarray(knee_deg[seg], float)
+        k = k[np.isfinite(k)]
+        th = np.asarray(thigh_deg[seg], float)
+        upright = bool(np.isfinite(th).any()) and np.nanmax(th) <= UPRIGHT_MAX_DEG
+        denom = float(np.sum(np.abs(z[seg]) ** 3))
+        skew = float(np.sum(z[seg] ** 3)) / denom if denom > 0 else 0.0
+        if upright and k.size and np.ptp(k) >= GAIT_MIN_KNEE_RANGE_DEG and skew >= MIN_SWING_SKEW:
+            out.append(int(p))
+    return np.asarray(out, int)
+
+
 def gait_labels(pk, valid, dt, n, rate_hz):
     """Per-sample walking/running codes and cadence of the gait bouts (runs of at least
     :data:`GAIT_MIN_STRIDES` valid strides), each bout extended by half a stride at each end;
@@ -425,12 +502,19 @@ class _Passage:
     after: str
 
 
-def _zones(thigh_deg: np.ndarray, thigh_still: np.ndarray, rate_hz: float):
+def _zones(
+    thigh_deg: np.ndarray,
+    thigh_still: np.ndarray,
+    rate_hz: float,
+    shank_deg: np.ndarray | None = None,
+):
     """Runs of the thigh's posture zone (seated >= :data:`SEATED_MIN_DEG`, upright <=
     :data:`UPRIGHT_MAX_DEG`, between, unknown) and their dwell kind: "S" (seated for at least
-    :data:`SIT_MIN_S` with the thigh still for :data:`SIT_MIN_STILL_S` of it: the thigh rests
-    on the seat while the knee may move; a squat's bottom is a turning point of the thigh, not
-    a seat), "U" (upright for at least :data:`UPRIGHT_MIN_S`), "X" (no inclination) or "P"
+    :data:`SIT_MIN_S`, or :data:`SIT_MIN_EDGE_S` at an end of the recording, with
+    ``thigh_still`` (the thigh slower than :data:`SIT_STILL_DEG_S`) for
+    :data:`SIT_MIN_STILL_S` of it: the thigh rests on the seat while the trunk and the knee
+    may move; a squat's bottom is a turning point of the thigh, not a seat; and, with
+    ``shank_deg``, the shank within :data:`SEATED_MAX_SHANK_DEG` of vertical), "U" (upright for at least :data:`UPRIGHT_MIN_S`), "X" (no inclination) or "P"
     (part of a passage)."""
     x = np.asarray(thigh_deg, float)
     zone = np.where(x >= SEATED_MIN_DEG, 1, np.where(x <= UPRIGHT_MAX_DEG, -1, 0))
@@ -442,7 +526,14 @@ def _zones(thigh_deg: np.ndarray, thigh_still: np.ndarray, rate_hz: float):
     still = np.add.reduceat(thigh_still.astype(float), st) / float(rate_hz)
     z = zone[st]
     kind = np.full(st.size, "P", dtype="<U1")
-    kind[(z == 1) & (dur >= SIT_MIN_S) & (still >= SIT_MIN_STILL_S)] = "S"
+    edge = (st == 0) | (en == zone.size)
+    long_enough = (dur >= SIT_MIN_S) | (edge & (dur >= SIT_MIN_EDGE_S))
+    seat = (z == 1) & long_enough & (still >= SIT_MIN_STILL_S)
+    if shank_deg is not None:
+        for k in np.nonzero(seat)[0]:  # loop over seated dwells
+            sh = np.asarray(shank_deg[st[k] : en[k]], float)
+            seat[k] = bool(np.isfinite(sh).any()) and np.nanmedian(sh) <= SEATED_MAX_SHANK_DEG
+    kind[seat] = "S"
     kind[(z == -1) & (dur >= UPRIGHT_MIN_S)] = "U"
     kind[z == 2] = "X"
     return st, en, list(kind)
@@ -466,25 +557,51 @@ def _passages(st, en, kind) -> list[tuple[int, int, str, str]]:
     return out
 
 
-def _extend(start: int, end: int, moving: np.ndarray, limit: int) -> tuple[int, int, bool]:
+def _extend(
+    start: int, end: int, moving: np.ndarray, limits: tuple[int, int]
+) -> tuple[int, int, bool]:
     """A passage extended into its dwells while the thigh or the knee is moving (at most
-    ``limit`` samples each way), and whether it stopped at a still sample at both ends (a
-    movement that never stops within ``limit``, e.g. pedalling, is no transition)."""
-    a0 = max(0, start - limit)
+    ``limits = (before, after)`` samples each way), and whether it stopped at a still sample
+    or at half of a dwell at both ends (a movement that never stops within its limit, e.g.
+    pedalling between no dwells, is no transition)."""
+    a0 = max(0, start - limits[0])
     still = np.nonzero(~moving[a0:start])[0]
     a = a0 + int(still[-1]) + 1 if still.size else a0
     found = bool(still.size) or a0 == 0
-    b1 = min(moving.size, end + limit)
+    b1 = min(moving.size, end + limits[1])
     still = np.nonzero(~moving[end:b1])[0]
     b = end + int(still[0]) if still.size else b1
     return a, b, found and (bool(still.size) or b1 == moving.size)
+
+
+def _dwell_limits(p0: int, p1: int, zones, cap: int, upright: int) -> tuple[int, int]:
+    """How far a passage ``[p0, p1)`` may extend into the dwells next to it (``zones = (st,
+    en, kind)`` of :func:`_zones`): half of each dwell (a dwell is never taken by the passages
+    on both its sides), at most ``cap`` samples, and into an upright dwell at most
+    ``upright`` samples (:data:`UPRIGHT_EXTEND_S`)."""
+    st, en, kind = zones
+
+    def limit(k: int) -> int:
+        if kind[k] == "S":
+            return min(cap, (en[k] - st[k]) // 2)
+        if kind[k] == "U":
+            return min(cap, upright)
+        return cap
+
+    i = int(np.searchsorted(en, p0))  # the zone run that ends at p0 is the dwell before
+    before = limit(i) if i < len(kind) and en[i] == p0 else cap
+    j = int(np.searchsorted(st, p1))
+    after = limit(j) if j < len(kind) and st[j] == p1 else cap
+    return before, after
 
 
 def _passage_label(p, ext, thigh, knee, rate_hz) -> str:
     """What a passage ``p = (start, end, before, after)`` is, ``ext = (a, b)`` its extent
     extended into its dwells: sit-to-stand (seated -> upright) and stand-to-sit (upright ->
     seated) when the thigh changes by :data:`STS_MIN_THIGH_CHANGE_DEG` between the half
-    seconds of the two dwells next to it, squat (upright -> upright) with the knee's excursion
+    seconds of the two dwells next to it, "rise-and-sit" (seated -> seated through a rise that
+    changes the thigh by as much but never stands for an upright dwell: a sit-to-stand then a
+    stand-to-sit, split where the thigh is most upright), squat (upright -> upright) with the knee's excursion
     over the extent and the thigh turning :data:`SQUAT_MIN_THIGH_DEG` from the upright dwell
     before it (not a stride: the thigh swings ~20 deg each way), or "" (none of them)."""
     p0, p1, before, after = p
@@ -499,6 +616,13 @@ def _passage_label(p, ext, thigh, knee, rate_hz) -> str:
         if abs(np.nanmedian(t1) - np.nanmedian(t0)) >= STS_MIN_THIGH_CHANGE_DEG:
             return "sit-to-stand" if before == "S" else "stand-to-sit"
         return ""
+    if before == "S" and after == "S":
+        t0, t1 = thigh[max(0, p0 - w) : p0], thigh[p1 : p1 + w]
+        inside = np.asarray(thigh[p0:p1], float)
+        if not (np.isfinite(t0).any() and np.isfinite(t1).any() and np.isfinite(inside).any()):
+            return ""
+        rise = min(np.nanmedian(t0), np.nanmedian(t1)) - np.nanmin(inside)
+        return "rise-and-sit" if rise >= STS_MIN_THIGH_CHANGE_DEG else ""
     if before != "U" or after != "U":
         return ""
     k = knee[a:b][np.isfinite(knee[a:b])]
@@ -518,6 +642,7 @@ def posture_passages(
     rate_hz: float,
     turning: np.ndarray | None = None,
     pitch_deg: np.ndarray | None = None,
+    shank_deg: np.ndarray | None = None,
 ) -> tuple[dict[str, np.ndarray], list[_Passage]]:
     """Seated and upright dwells, sit-to-stand, stand-to-sit and squats from the thigh's
     inclination (module docstring; Schenkman et al. 1990, Janssen et al. 2002 for the rise).
@@ -528,7 +653,8 @@ def posture_passages(
     extended into their dwells while the thigh or the knee turns faster than
     :data:`MOVING_DEG_S`, but not into gait or a turn (a TUG's last turn precedes its sit).
     ``pitch_deg`` (:func:`sagittal_pitch_deg`), when given, measures a transition's thigh
-    change free of the long axis' placement bias (else ``thigh_deg`` does). Returns masks ``seated``, ``upright`` (dwells) and one per passage
+    change free of the long axis' placement bias (else ``thigh_deg`` does). ``shank_deg`` (N,)
+    the shank's inclination, when given, keeps a deep squat's bottom from a seat. Returns masks ``seated``, ``upright`` (dwells) and one per passage
     label, and the passages.
     """
     n = np.shape(thigh_deg)[0]
@@ -540,8 +666,8 @@ def posture_passages(
     # a pause shorter than MOVING_BRIDGE_S (seat-off, the bottom of a squat) is still moving
     bridge = win_samples(MOVING_BRIDGE_S, rate_hz)
     moving = maximum_filter1d(moving, bridge, mode="nearest")
-    thigh_still = ~maximum_filter1d(thigh_moving, bridge, mode="nearest")
-    st, en, kind = _zones(thigh_deg, thigh_still, rate_hz)
+    thigh_slow = np.abs(np.gradient(np.nan_to_num(thigh_deg))) * dps < SIT_STILL_DEG_S
+    st, en, kind = _zones(thigh_deg, thigh_slow, rate_hz, shank_deg)
     for s, e, k in zip(st, en, kind, strict=True):
         if k in ("S", "U"):
             masks["seated" if k == "S" else "upright"][s:e] = True
@@ -550,11 +676,24 @@ def posture_passages(
     for p0, p1, before, after in _passages(st, en, kind):
         if gait[p0:p1].any():
             continue
-        a, b, bounded = _extend(p0, p1, moving & ~barrier, win_samples(MAX_PASSAGE_S / 2, rate_hz))
+        cap = win_samples(MAX_PASSAGE_S / 2, rate_hz)
+        seat = _dwell_limits(p0, p1, (st, en, kind), cap, cap)
+        a, b, bounded = _extend(p0, p1, moving & ~barrier, seat)
+        # a transition from or to a seat may stop at half of its dwell (a seated thigh moves
+        # with the trunk); anything else must come to rest (pedalling never does)
+        bounded = bounded or ("S" in (before, after) and seat != (cap, cap))
+        # and it reaches at most UPRIGHT_EXTEND_S into an upright dwell
+        up = _dwell_limits(p0, p1, (st, en, kind), cap, win_samples(UPRIGHT_EXTEND_S, rate_hz))
+        a, b = max(a, p0 - up[0]), min(b, p1 + up[1])
         change = thigh_deg if pitch_deg is None else pitch_deg
         p = (p0, p1, before, after)
         label = _passage_label(p, (a, b), change, knee_deg, rate_hz) if bounded else ""
-        if label:
+        if label == "rise-and-sit":  # a rise that sits back down before standing still
+            top = p0 + int(np.nanargmin(np.asarray(thigh_deg[p0:p1], float)))
+            masks["sit-to-stand"][a:top] = masks["stand-to-sit"][top:b] = True
+            out.append(_Passage(a, top, "sit-to-stand", before, ""))
+            out.append(_Passage(top, b, "stand-to-sit", "", after))
+        elif label:
             masks[label][a:b] = True
             out.append(_Passage(a, b, label, before, after))
     for lab in LABELS[6:9]:
@@ -617,7 +756,7 @@ def jump_mask(takeoff, landing, quiet, rate_hz) -> np.ndarray:
     mask = np.zeros(quiet.size, bool)
     lim = win_samples(JUMP_MARGIN_S, rate_hz)
     for a, b in zip(takeoff, landing, strict=True):  # loop over flights
-        a, b, _ = _extend(int(a), int(b), ~quiet, lim)
+        a, b, _ = _extend(int(a), int(b), ~quiet, (lim, lim))
         mask[a:b] = True
     return mask
 

@@ -53,12 +53,12 @@ def _shares(h, tl):
     return out
 
 
-def _sequence(tl, min_s=0.3):
-    """The labels of the timeline's windows in time order, unknown and short ones left out
+def _sequence(tl, min_s=0.3, skip=("unknown",)):
+    """The labels of the timeline's windows in time order, ``skip`` and short ones left out
     and repeats merged."""
     seq = []
     for a, b, lab, _ in tl.windows:
-        if lab != "unknown" and b - a >= min_s and (not seq or seq[-1] != lab):
+        if lab not in skip and b - a >= min_s and (not seq or seq[-1] != lab):
             seq.append(lab)
     return seq
 
@@ -80,7 +80,9 @@ def test_tug_gets_its_activities_in_order():
     for path in PATHS:
         for placement in ("lateral", "anterior-both"):
             _, _, _, tl = _run("tug", path, placement)
-            assert _sequence(tl) == [
+            # the script stands 0.4 s between the rise and the first step (its truth leaves
+            # that gap unlabelled), which the classes may call standing
+            assert _sequence(tl, skip=("unknown", "standing")) == [
                 "sitting", "sit-to-stand", "walking", "turn", "walking", "turn",
                 "stand-to-sit", "sitting",
             ], (path, placement, tl.windows)  # fmt: skip
@@ -210,7 +212,8 @@ def test_ten_minutes_in_well_under_a_second():
     dt = time.perf_counter() - t0
     print(f"\n10-min recording ({big.n} samples at {rate:g} Hz) classified in {dt:.3f} s")
     assert dt < 2.0  # measured ~0.3 s on a shared 2-core machine; the margin is for its load
-    assert len(_sequence(tl)) == 7 * reps + 1  # each tiled TUG: sit, rise, ..., sit down
+    # each tiled TUG: sit, rise, ..., sit down (its standing before the first step aside)
+    assert len(_sequence(tl, skip=("unknown", "standing"))) == 7 * reps + 1
 
 
 REAL = ROOT.parent / "shared" / "realdata"
