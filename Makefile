@@ -94,7 +94,7 @@ export OPENSIM_LOG_DIR := $(abspath $(BUILD))/log
 # tests/test_make.py checks the whole DAG (make -n hides grouped targets' other files).
 ANALYSIS_PY := $(shell find analysis -name '*.py' -not -path '*/__pycache__/*' | LC_ALL=C sort)
 NOTEBOOKS   := $(sort $(wildcard notebooks/*.ipynb))
-RUN_MODULES := analysis.cohort analysis.opensim.stage_scale analysis.opensim.stage_ik analysis.params analysis.report.index \
+RUN_MODULES := analysis.cohort analysis.cohort.bids_export analysis.opensim.stage_scale analysis.opensim.stage_ik analysis.params analysis.report.index \
                analysis.report.publish \
                analysis.factorial
 OSIM_PARAMS := params/opensim.yaml
@@ -131,7 +131,7 @@ ifneq ($(filter-out help clean distclean venv lint,$(or $(MAKECMDGOALS),help)),)
   include $(TRIALS_MK) $(DEPS_MK)
 endif
 
-.PHONY: all help venv data ingest opensim subjects subject pooled methods factorial test lint check bench clean distclean _all FORCE docs
+.PHONY: all help venv data data-bids ingest opensim subjects subject pooled methods factorial test lint check bench clean distclean _all FORCE docs
 
 help: ## list the targets and the variables a user may set, with their defaults
 	@echo "targets:"
@@ -178,6 +178,17 @@ data: $(DATA) ## generate the synthetic cohort and data-manifest.csv
 $(DATA_STAMP): $(PYDEPS_analysis.cohort) params/cohort.yaml params/cohort_world.yaml | $(VENV_STAMP)
 	mkdir -p $(@D)
 	$(call job_stream,cohort,$(MANIFEST)) $(PY) -m analysis.cohort --params params/cohort.yaml --out $(@D) --manifest $(MANIFEST) $(COHORT_ARGS)
+	touch $@
+
+# The cohort as a BIDS-Motion dataset (docs/bids.md): tracksys-optical and tracksys-imu per
+# recording, the TUG phases as events, acq_time in scans.tsv; checked by bids-validator-deno.
+BIDS_DIR   := $(BUILD)/bids/cohort
+BIDS_STAMP := $(BUILD)/bids/.cohort-exported
+data-bids: $(BIDS_STAMP) ## the synthetic cohort as a BIDS-Motion dataset in $(BUILD)/bids/cohort (docs/bids.md)
+
+$(BIDS_STAMP): $(DATA) $(PYDEPS_analysis.cohort.bids_export) params/cohort.yaml params/cohort_world.yaml | $(VENV_STAMP)
+	rm -rf $(BIDS_DIR)
+	$(call job_stream,bids,$(BIDS_DIR)) $(PY) -m analysis.cohort.bids_export --manifest $(MANIFEST) --out $(BIDS_DIR) --params params/cohort.yaml
 	touch $@
 
 # ---------------------------------------------------------------- per-subject stages

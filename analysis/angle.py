@@ -38,6 +38,13 @@ from analysis.core.options import MethodOptions, StaticRecording
 from analysis.core.sensors.imu import ImuSeries
 from analysis.errors import InputError
 from analysis.ingest.trial import ingest_markers
+from analysis.io.bids import (
+    MotionRecording,
+    motion_imu,
+    motion_markers,
+    read_motion,
+    write_knee_derivative,
+)
 from analysis.io.imu import (
     ImuRecording,
     read_imu,
@@ -46,6 +53,7 @@ from analysis.io.imu import (
     require_signals,
 )
 from analysis.io.markers import MarkerData, read_markers
+from analysis.io.mot import write_knee_mot
 
 __all__ = [
     "prepared_triads",
@@ -56,6 +64,10 @@ __all__ = [
     "angle_from_imu_folder",
     "angle_from_recording",
     "angle_from_sensors",
+    "angle_from_motion",
+    "knee_side",
+    "method_sidecar",
+    "write_bids_derivative",
     "write_outputs",
     "MAX_GAP_FILL_S",
 ]
@@ -364,6 +376,42 @@ def angle_from_imu_folder(
     return angle_from_recording(rec, thigh, shank, options, source=src, static=static)
 
 
+def angle_from_motion(
+    path: str | Path,
+    thigh: str | Sequence[str],
+    shank: str | Sequence[str],
+    options: MethodOptions = DEFAULT_OPTIONS,
+    *,
+    lowpass_hz: float = PAPER_LOWPASS_HZ,
+) -> tuple[np.ndarray, FlexionResult, dict, MotionRecording]:
+    """Knee flexion from one BIDS-Motion recording (``*_motion.tsv`` with its siblings,
+    :func:`analysis.io.bids.read_motion`), on either path: ``thigh``/``shank`` as three marker
+    labels each (tracked points of ``POS`` channels, :func:`angle_from_marker_data`), or as one
+    tracked point each (the IMUs, :func:`angle_from_recording`). The standing recording of
+    ``options.static`` (a ``_motion.tsv``) is read the same way. Returns the result of the
+    path, plus the recording read (for :func:`write_bids_derivative`)."""
+    rec = read_motion(path)
+    static_path = options.static_path
+    static = None if static_path is None else read_motion(static_path)
+    if not isinstance(thigh, str):
+        md = motion_markers(rec)
+        static_md = None if static is None else motion_markers(static)
+        time_s, res, info = angle_from_marker_data(
+            md, thigh, shank, options, lowpass_hz=lowpass_hz, source=str(rec.path),
+            static_md=static_md,
+        )  # fmt: skip
+        info["sha256"] = _sha256(rec.path)
+        info["reading_notes"] = list(md.notes) + ([] if static_md is None else static_md.notes)
+    else:
+        imu = motion_imu(rec, [thigh, shank])
+        simu = None if static is None else motion_imu(static, [thigh, shank])
+        time_s, res, info = angle_from_recording(
+            imu, thigh, shank, options, source=str(rec.path), static=simu
+        )
+    info["bids"] = {k: v for k, v in rec.entities.items() if k != "suffix"}
+    return time_s, res, info, rec
+
+
 def _finite_or_none(x: float):
     return float(x) if np.isfinite(x) else None
 
@@ -393,15 +441,11 @@ def _sign_record(res: FlexionResult) -> dict:
     }
 
 
-def write_outputs(out: Path, time_s: np.ndarray, res: FlexionResult, info: dict) -> Path:
-    """Write ``out`` (CSV ``time_s,flexion_deg``) and its JSON sidecar (same stem); returns the
-    sidecar's path. InputError naming ``out`` when it cannot be written."""
-    out = Path(out)
-    lines = ["time_s,flexion_deg"]
-    for t, v in zip(time_s.tolist(), res.flexion_deg.tolist(), strict=True):
-        lines.append(f"{t:.6f}," + (f"{v:.6f}" if np.isfinite(v) else ""))
-    sidecar = out.with_suffix(".json")
-    meta = {
+def method_sidecar(res: FlexionResult, info: dict, outputs: dict) -> dict:
+    """The JSON sidecar of a result (section 2: the axis in both IMU frames, its quality,
+    every sign rule's verdict, the motion classes, the datum, the inputs and their sha256,
+    the reading notes); ``outputs`` names the files written with it."""
+    return {
         "method": "McGrath, Fineman & Stirling (2018) PCA knee axis, eqs. 1-3",
         "package_version": __version__,
         "frame": res.frame,
@@ -422,12 +466,99 @@ def write_outputs(out: Path, time_s: np.ndarray, res: FlexionResult, info: dict)
         "inputs": {
             k: v for k, v in info.items() if k not in ("rate_hz", "datum", "method_options")
         },
-        "outputs": {"csv": str(out), "columns": ["time_s", "flexion_deg"]},
+        "outputs": outputs,
     }
+
+
+def knee_side(info: dict, side: str | None = None) -> str:
+    """``r`` or ``l``: ``side`` when given, else from the thigh's name (a marker label or a
+    sensor / tracked-point name starting with ``R``/``Right`` or ``L``/``Left``, any case);
+    one-line InputError asking for ``--side`` when the name does not tell (the OpenSim column
+    is ``knee_angle_r`` or ``knee_angle_l``)."""
+    if side is not None:
+        s = str(side).strip().lower()[:1]
+        if s not in ("r", "l"):
+            raise InputError("--side", f"must be r or l, got {side!r}")
+        return s
+    thigh = info.get("labels", {}).get("thigh")
+    name = str(thigh[0] if isinstance(thigh, list) else thigh or "").strip().lower()
+    for word, s in (("right", "r"), ("left", "l")):
+        if name.startswith(word):
+            return s
+    if name[:1] in ("r", "l"):
+        return name[:1]
+    raise InputError("--side", f"cannot tell the leg from the thigh {thigh!r}; give --side r|l")
+
+
+def write_outputs(
+    out: Path, time_s: np.ndarray, res: FlexionResult, info: dict, *, side: str | None = None
+) -> Path:
+    """Write ``out`` and its JSON sidecar (same stem, :func:`method_sidecar`); returns the
+    sidecar's path. ``out`` is a CSV ``time_s,flexion_deg`` (one row per input sample, empty
+    where the angle cannot be computed), or, named ``.mot``/``.sto``, an OpenSim Storage table
+    ``time, knee_angle_<side>`` in degrees (:func:`analysis.io.mot.write_knee_mot`; ``side``
+    by :func:`knee_side`). InputError naming ``out`` when it cannot be written."""
+    out = Path(out)
+    sidecar = out.with_suffix(".json")
+    opensim = out.suffix.lower() in (".mot", ".sto")
+    if opensim:
+        col = f"knee_angle_{knee_side(info, side)}"
+        outputs = {"mot": str(out), "columns": ["time", col], "inDegrees": True}
+    else:
+        outputs = {"csv": str(out), "columns": ["time_s", "flexion_deg"]}
+    meta = method_sidecar(res, info, outputs)
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text("\n".join(lines) + "\n")
+        if opensim:
+            write_knee_mot(out, time_s, res.flexion_deg, col)
+        else:
+            lines = ["time_s,flexion_deg"]
+            for t, v in zip(time_s.tolist(), res.flexion_deg.tolist(), strict=True):
+                lines.append(f"{t:.6f}," + (f"{v:.6f}" if np.isfinite(v) else ""))
+            out.write_text("\n".join(lines) + "\n")
         sidecar.write_text(json.dumps(meta, indent=2) + "\n")
     except OSError as e:
         raise InputError(out, f"cannot write output: {e.strerror or e}") from None
     return sidecar
+
+
+def _git_commit() -> str | None:
+    """The repository's commit (``git rev-parse HEAD``), None without git or a checkout."""
+    import subprocess
+
+    try:
+        r = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=Path(__file__).parent, capture_output=True,
+            text=True, timeout=10, check=False,
+        )  # fmt: skip
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return r.stdout.strip() if r.returncode == 0 and r.stdout.strip() else None
+
+
+def write_bids_derivative(
+    deriv_root: str | Path,
+    source: MotionRecording,
+    time_s: np.ndarray,
+    res: FlexionResult,
+    info: dict,
+    *,
+    side: str | None = None,
+) -> Path:
+    """The result as a BIDS derivative of the recording ``source``
+    (:func:`analysis.io.bids.write_knee_derivative`: ``DatasetType: derivative``,
+    ``GeneratedBy`` with the package version and git commit, a ``desc-knee`` JNTANG
+    ``_motion.tsv`` in degrees whose ``_motion.json`` carries :func:`method_sidecar`)."""
+    commit = _git_commit()
+    generated_by = {
+        "Name": "knee-pca (analysis)",
+        "Version": __version__,
+        "Description": "McGrath, Fineman & Stirling (2018) PCA knee flexion; "
+        + (f"git commit {commit}" if commit else "git commit unknown (not a git checkout)"),
+    }
+    s = knee_side(info, side)
+    meta = method_sidecar(res, info, {"bids": str(deriv_root), "channel": f"knee_angle_{s}"})
+    return write_knee_derivative(
+        deriv_root, source, time_s, res.flexion_deg, s, meta, generated_by,
+        rate_hz=float(info["rate_hz"]),
+    )  # fmt: skip

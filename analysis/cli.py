@@ -51,12 +51,15 @@ from analysis.angle import (
     angle_from_imu_files,
     angle_from_imu_folder,
     angle_from_markers,
+    angle_from_motion,
+    write_bids_derivative,
     write_outputs,
 )
 from analysis.core.kinematics.filtering import PAPER_LOWPASS_HZ
 from analysis.core.options import AXES, DATUMS, ORIENTATIONS, MethodOptions
 from analysis.errors import AxisError, InputError, exit_status
 from analysis.files import check_input_file
+from analysis.io.bids import find_motion, read_motion
 from analysis.io.markers import ReadWarning
 
 __all__ = ["main", "build_parser", "method_options"]
@@ -96,6 +99,16 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="DIR",
         help="an OpenSense folder of Xsens exports <trial prefix><sensor ID>.txt (with --mappings)",
     )
+    src.add_argument(
+        "--bids",
+        metavar="ROOT",
+        help="a BIDS dataset: the _motion.tsv of --subject, --task [--session] [--run] "
+        "[--tracksys] (docs/bids.md)",
+    )
+    src.add_argument(
+        "--motion", metavar="FILE", help="one BIDS-Motion *_motion.tsv (its siblings beside it)"
+    )
+    _bids_arguments(a)
     a.add_argument("--shank-imu", metavar="FILE", help="with --thigh-imu: the shank's export")
     a.add_argument("--mappings", metavar="XML", help="--imu-folder: OpenSense's myIMUMappings.xml")
     a.add_argument(
@@ -121,8 +134,35 @@ def build_parser() -> argparse.ArgumentParser:
         help="shank triad M4,M5,M6 (--markers) or sensor name (--imu, --imu-folder)",
     )
     _method_arguments(a)
-    a.add_argument("--out", required=True, metavar="OUT.csv", help="output CSV (+ .json)")
+    a.add_argument(
+        "--out",
+        metavar="OUT.csv",
+        help="output CSV, or OUT.mot / OUT.sto for an OpenSim Storage table (+ .json)",
+    )
+    a.add_argument(
+        "--out-bids",
+        metavar="DERIV_ROOT",
+        help="--bids/--motion: also write a BIDS derivative dataset (desc-knee JNTANG)",
+    )
+    a.add_argument(
+        "--side",
+        choices=["r", "l", "R", "L"],
+        help="the leg of knee_angle_<side> (.mot, --out-bids; default: from --thigh's name)",
+    )
     return p
+
+
+def _bids_arguments(a: argparse.ArgumentParser) -> None:
+    """The entities that select a recording of a BIDS dataset (``--bids``)."""
+    a.add_argument("--subject", metavar="ID", help="--bids: the sub- label")
+    a.add_argument("--task", metavar="T", help="--bids: the task- label")
+    a.add_argument("--session", metavar="S", help="--bids: the ses- label")
+    a.add_argument("--run", metavar="R", help="--bids: the run- index")
+    a.add_argument(
+        "--tracksys",
+        metavar="K",
+        help="--bids: the tracksys- label (default: the one system with the named channels)",
+    )
 
 
 def _method_arguments(a: argparse.ArgumentParser) -> None:
@@ -217,14 +257,18 @@ def _inputs(args: argparse.Namespace) -> str:
         if args.imu
         else "files"
         if args.thigh_imu
+        else "bids"
+        if args.bids or args.motion
         else "folder"
     )
+    _bids_inputs(args)
     rules = {
+        "--out-bids": (args.out_bids, form == "bids", "only with --bids or --motion"),
         "--shank-imu": (args.shank_imu, form == "files", "only with --thigh-imu"),
         "--mappings": (args.mappings, form == "folder", "only with --imu-folder"),
         "--trial": (args.trial, form == "folder", "only with --imu-folder"),
         "--columns": (args.columns, form == "imu", "only with --imu"),
-        "--rate-hz": (args.rate_hz, form != "markers", "only with IMU inputs"),
+        "--rate-hz": (args.rate_hz, form not in ("markers", "bids"), "only with IMU inputs"),
     }
     for flag, (value, allowed, why) in rules.items():
         if value is not None and not allowed:
@@ -246,7 +290,7 @@ def _inputs(args: argparse.Namespace) -> str:
     return form
 
 
-def _markers(args: argparse.Namespace, opts: MethodOptions):
+def _triads(args: argparse.Namespace) -> tuple[list[str], list[str]]:
     thigh = _triad_labels(args.thigh, "--thigh")
     shank = _triad_labels(args.shank, "--shank")
     dup = sorted({lab for lab in thigh + shank if (thigh + shank).count(lab) > 1})
@@ -254,7 +298,65 @@ def _markers(args: argparse.Namespace, opts: MethodOptions):
         raise InputError("--thigh/--shank", f"marker {dup[0]!r} requested twice")
     if not args.lowpass_hz >= 0:
         raise InputError("--lowpass-hz", f"must be >= 0, got {args.lowpass_hz}")
+    return thigh, shank
+
+
+def _bids_inputs(args: argparse.Namespace) -> None:
+    """The output flags and the entity flags of ``--bids`` (one-line InputError)."""
+    if args.out is None and args.out_bids is None:
+        raise InputError("--out", "required (or --out-bids with --bids/--motion)")
+    for flag in ("--subject", "--task", "--session", "--run", "--tracksys"):
+        if getattr(args, flag[2:]) is not None and not args.bids:
+            raise InputError(flag, "only with --bids")
+    if args.bids:
+        for flag in ("--subject", "--task"):
+            if getattr(args, flag[2:]) is None:
+                raise InputError(flag, "required with --bids")
+
+
+def _markers(args: argparse.Namespace, opts: MethodOptions):
+    thigh, shank = _triads(args)
     return angle_from_markers(args.markers, thigh, shank, opts, lowpass_hz=args.lowpass_hz)
+
+
+def _bids_recording(args: argparse.Namespace, markers: bool) -> Path:
+    """The ``_motion.tsv`` of ``--motion``, or of ``--bids`` and the entities: the one whose
+    channels hold what ``--thigh`` names (POS tracked points for marker triads, else IMU
+    tracked points) when the entities leave several tracking systems."""
+    if args.motion:
+        return check_input_file(args.motion)
+    files = find_motion(args.bids, args.subject, args.task, args.session, args.run, args.tracksys)
+    if len(files) == 1:
+        return files[0]
+    want = _triad_labels(args.thigh, "--thigh")[0] if markers else args.thigh
+    types = ["POS"] if markers else ["ACCEL", "GYRO", "ANGVEL", "MAGN", "ORNT"]
+    hits = []
+    for f in files:
+        points = read_motion(f).tracked_points(types)
+        if any(_fold(p) == _fold(want) for p in points):
+            hits.append(f)
+    if len(hits) != 1:
+        names = ", ".join(f.name for f in (hits or files))
+        raise InputError(
+            args.bids,
+            f"{len(hits)} recordings have {want!r} among their {'/'.join(types)} tracked points "
+            f"({names}); give --tracksys (or --run, --session)",
+        )
+    return hits[0]
+
+
+def _fold(name: str) -> str:
+    return "".join(str(name).split()).casefold()
+
+
+def _bids(args: argparse.Namespace, opts: MethodOptions):
+    """``--bids`` / ``--motion``: marker triads when ``--thigh`` names three, else IMUs."""
+    markers = "," in (args.thigh or "")
+    path = _bids_recording(args, markers)
+    if markers:
+        thigh, shank = _triads(args)
+        return angle_from_motion(path, thigh, shank, opts, lowpass_hz=args.lowpass_hz)
+    return angle_from_motion(path, args.thigh, args.shank, opts)
 
 
 def _imus(args: argparse.Namespace, form: str, opts: MethodOptions):
@@ -285,13 +387,26 @@ def _static_pair(text: str) -> tuple[Path, Path]:
 def _angle(args: argparse.Namespace) -> int:
     """The ``angle`` command (:func:`main`): compute, write, report; exit status."""
     form = _inputs(args)
-    where = args.markers or args.imu or args.thigh_imu or args.imu_folder
-    opts = method_options(args, form)
+    where = (
+        args.markers or args.imu or args.thigh_imu or args.imu_folder or args.motion or args.bids
+    )
+    opts = method_options(
+        args, ("markers" if "," in args.thigh else "imu") if form == "bids" else form
+    )
+    rec = None
     try:
-        time_s, res, info = _markers(args, opts) if form == "markers" else _imus(args, form, opts)
+        if form == "markers":
+            time_s, res, info = _markers(args, opts)
+        elif form == "bids":
+            time_s, res, info, rec = _bids(args, opts)
+        else:
+            time_s, res, info = _imus(args, form, opts)
     except AxisError as e:
         raise InputError(where, f"knee axis undefined: {e}") from None
-    write_outputs(Path(args.out), time_s, res, info)
+    if args.out is not None:
+        write_outputs(Path(args.out), time_s, res, info, side=args.side)
+    if args.out_bids is not None:
+        write_bids_derivative(args.out_bids, rec, time_s, res, info, side=args.side)
     for n in info.get("reading_notes", []):
         print(f"note: {n}", file=sys.stderr)
     for w in list(res.warnings) + list(info["method_options"].get("warnings", [])):

@@ -26,7 +26,7 @@ from analysis.errors import InputError
 from analysis.files import atomic_write_text, check_input_file
 from analysis.io._common import read_note
 
-__all__ = ["MotHeader", "read_mot", "split_sto_text", "write_mot"]
+__all__ = ["MotHeader", "read_mot", "split_sto_text", "write_knee_mot", "write_mot"]
 
 
 @dataclass
@@ -259,7 +259,26 @@ def write_mot(
         header=False,
         index=False,
         float_format=f"%.{int(decimals)}f",
+        na_rep="NaN",
         lineterminator="\n",
     )
     atomic_write_text(target, "\n".join(head) + "\n" + buf.getvalue())
     return target
+
+
+def write_knee_mot(
+    path: str | Path, time_s: np.ndarray, flexion_deg: np.ndarray, column: str
+) -> Path:
+    """The knee flexion as an OpenSim Storage table (section 2's angle where OpenSim users
+    look for it): columns ``time`` (s) and ``column`` (``knee_angle_r`` / ``knee_angle_l``,
+    degrees, flexion positive as OpenSim's ``knee_angle``), ``inDegrees=yes``, through
+    :func:`write_mot`; a sample where the angle cannot be computed is ``NaN`` (which OpenSim's
+    ``TimeSeriesTable`` reads as NaN)."""
+    table = pd.DataFrame(
+        {"time": np.asarray(time_s, float), column: np.asarray(flexion_deg, float)}
+    )
+    return write_mot(
+        path, table, name="knee_flexion", in_degrees=True,
+        comments=["knee flexion from IMUs, McGrath Fineman and Stirling (2018) PCA method"],
+        decimals=6,
+    )  # fmt: skip
