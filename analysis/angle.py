@@ -10,6 +10,8 @@ script or a notebook gets the same numbers without the command line:
   :func:`angle_from_imu_files` (one Xsens export per sensor), :func:`angle_from_imu_folder`
   (an OpenSense folder), all through :func:`angle_from_recording` and
   :func:`angle_from_sensors` - two measured IMUs;
+* :func:`angle_from_motion` - a BIDS-Motion recording, markers or IMUs (docs/bids.md), and
+  :func:`write_bids_derivative` - the result as a BIDS derivative;
 
 both through the one estimation path (:mod:`analysis.core.estimate`) with one
 :class:`~analysis.core.options.MethodOptions`, and :func:`write_outputs` - the CSV

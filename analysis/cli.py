@@ -9,6 +9,13 @@
     and gyroscope through the same function, sign from the accelerometer joint position
     (:func:`analysis.core.kinematics.geometry.geometry_from_accelerometers`).
 
+``angle --bids ROOT --subject ID --task T [--session S] [--run R] [--tracksys K] --thigh ...``
+or ``angle --motion FILE_motion.tsv --thigh ...``
+    A BIDS-Motion recording (:func:`analysis.angle.angle_from_motion`, docs/bids.md): three
+    marker labels per segment take the markers path (POS tracked points), one name per segment
+    the IMU path (IMU tracked points, e.g. ``--thigh leftThigh``). ``--out-bids DERIV_ROOT``
+    also writes a BIDS derivative (:func:`analysis.angle.write_bids_derivative`).
+
 Absolute-angle datum (:mod:`analysis.core.datum.resolve`), both inputs:
 ``--datum auto`` (default) anatomical zero (straight leg) from the recording alone;
 ``--datum static --static FILE`` zero at a standing recording of the same subject and sensors
@@ -24,7 +31,9 @@ filter (default), VQF's offline 9D estimate from the raw signals, or magnetomete
 with the relative heading from the hinge constraint (:mod:`analysis.core.sensors.orientation`). The
 sidecar records both, with the axis quality figure and the orientation diagnostics.
 
-Outputs (:func:`analysis.angle.write_outputs`): ``OUT.csv`` with header ``time_s,flexion_deg``,
+Outputs (:func:`analysis.angle.write_outputs`): ``OUT.mot``/``OUT.sto`` is an OpenSim Storage
+table ``time, knee_angle_<side>`` in degrees (``--side``, else from the thigh's name);
+``OUT.csv`` with header ``time_s,flexion_deg``,
 one row per input sample (empty ``flexion_deg`` where it cannot be computed), and ``OUT.json``
 (same stem) with the knee axis in both IMU frames, PCA quality, sample rate, sign rule and
 margin, the datum (value, rule, evidence, one-sigma uncertainty), the inputs (file, sha256,
