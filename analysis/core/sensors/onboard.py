@@ -16,7 +16,8 @@ frame, and the global frame must be Z up for the vertical, the motion classes an
    :func:`analysis.core.kinematics.rotations.body_angular_velocity`) must equal the gyroscope ``g``. The
    constant rotation ``C`` with ``w_q ~ C g`` (:func:`analysis.core.kinematics.rotations.frame_alignment`,
    Kabsch 1976) is fitted at the sample offsets -1 to +1 in half samples (an exporter's
-   orientation may lag its raw samples), and the residuals are relative to the gyroscope's
+   orientation may lag its raw samples; a recording longer than :data:`FIT_MAX_SAMPLES` on
+   that many samples in blocks spread evenly over it), and the residuals are relative to the gyroscope's
    RMS. A residual up to :data:`MAX_RESIDUAL_FRACTION` without ``C``, and a ``C`` within
    :data:`MAX_SAME_FRAME_DEG` of identity or gaining less than :data:`MIN_GAIN`: one frame,
    nothing done. A larger ``C`` that gains at least that and brings the residual under the
@@ -66,8 +67,11 @@ __all__ = [
     "MAX_UP_AXIS_DEG",
     "FrameCheck",
     "OnboardCheck",
+    "FIT_MAX_SAMPLES",
+    "FIT_BLOCK_SAMPLES",
     "check_frame",
     "check_onboard",
+    "fit_blocks",
 ]
 
 #: largest RMS of ``w_q - C g`` as a fraction of the gyroscope's RMS for the two to be one
@@ -99,6 +103,14 @@ _AXES = np.vstack([np.eye(3), -np.eye(3)])
 MAX_UP_AXIS_DEG = 20.0
 #: sample offsets (in samples) of the gyroscope tried against the orientation's rate
 _OFFSETS = (-1.0, -0.5, 0.0, 0.5, 1.0)
+#: the frame fit of a longer recording uses this many samples, in :data:`FIT_BLOCK_SAMPLES`
+#: blocks spread evenly over it: ``C`` is one constant rotation, which a few thousand samples
+#: of motion determine, and the residuals are RMS ratios that an even subsample estimates
+#: without bias (a day-long file: 11 M samples, issue 26)
+FIT_MAX_SAMPLES = 32_768
+#: contiguous samples per block of the subsampled fit (the central difference and the half-
+#: sample offsets need neighbours: each block carries one more sample on either side)
+FIT_BLOCK_SAMPLES = 128
 
 
 @dataclass(frozen=True)
@@ -202,17 +214,54 @@ def check_frame(
     quaternions (to the global frame) and the (N, 3) body-frame gyroscope (rad/s) at the (N,)
     sample times ``time_s`` (s) of a clock at ``rate_hz`` (samples next to a gap are left out;
     no gyroscope: not checked)."""
-    d_g_o = quat_wxyz_to_matrix(np.asarray(quat_wxyz, float))
-    return _frame_fit(time_s, d_g_o, gyro_rad_s, rate_hz)
+    n = np.asarray(quat_wxyz).shape[0]
+    if fit_blocks(n) is not None:
+        return _frame_fit(time_s, None, gyro_rad_s, rate_hz, quat_wxyz)
+    return _frame_fit(time_s, quat_wxyz_to_matrix(np.asarray(quat_wxyz, float)), gyro_rad_s, rate_hz)
 
 
-def _frame_fit(time_s, d_g_o: np.ndarray, gyro_rad_s, rate_hz: float) -> FrameCheck:
+def fit_blocks(n: int) -> np.ndarray | None:
+    """Sample indices of the subsampled frame fit of an ``n``-sample recording: (blocks,
+    :data:`FIT_BLOCK_SAMPLES` + 2) evenly spread, each with one neighbour on either side; None
+    when ``n`` is at most :data:`FIT_MAX_SAMPLES` (all samples are fitted)."""
+    if n <= FIT_MAX_SAMPLES:
+        return None
+    width = FIT_BLOCK_SAMPLES + 2
+    starts = np.linspace(0, n - width, FIT_MAX_SAMPLES // FIT_BLOCK_SAMPLES).astype(np.int64)
+    return starts[:, None] + np.arange(width)
+
+
+def _subsample(time_s, quat_wxyz, gyro_rad_s, blocks: np.ndarray):
+    """The fit's samples of :func:`fit_blocks`, blocks joined by one NaN row (so neither the
+    orientation's rate nor a shifted gyroscope reaches across a join): (time_s, D_G_O, gyro,
+    edge) with ``edge`` True at each block's outer samples (neighbours only)."""
+    nb, width = blocks.shape
+    idx = np.concatenate([blocks, np.full((nb, 1), -1)], axis=1).ravel()
+    sep = idx < 0
+    pick = np.where(sep, 0, idx)
+    t = np.where(sep, np.nan, np.asarray(time_s, float)[pick])
+    q = np.asarray(quat_wxyz, float)[pick]
+    q[sep] = np.nan
+    g = np.asarray(gyro_rad_s, float)[pick]
+    g[sep] = np.nan
+    pos = np.tile(np.arange(width + 1), nb)
+    return t, quat_wxyz_to_matrix(q), g, (pos == 0) | (pos == width - 1)
+
+
+def _frame_fit(time_s, d_g_o, gyro_rad_s, rate_hz: float, quat_wxyz=None) -> FrameCheck:
     """:func:`check_frame` on the orientation as (N, 3, 3) matrices (converted once by the
-    caller)."""
+    caller), or, when the recording is longer than :data:`FIT_MAX_SAMPLES` and ``quat_wxyz``
+    is given, on the blocks of :func:`fit_blocks` (``d_g_o`` unused then)."""
     if gyro_rad_s is None:
         return FrameCheck("not checked", np.eye(3))
-    w_q = _off_gaps(body_angular_velocity(d_g_o, rate_hz), time_s, rate_hz)
-    g = np.asarray(gyro_rad_s, float)
+    blocks = None if quat_wxyz is None else fit_blocks(np.asarray(gyro_rad_s).shape[0])
+    if blocks is None:
+        w_q = _off_gaps(body_angular_velocity(d_g_o, rate_hz), time_s, rate_hz)
+        g = np.asarray(gyro_rad_s, float)
+    else:
+        t_sub, d_sub, g, edge = _subsample(time_s, quat_wxyz, gyro_rad_s, blocks)
+        w_q = _off_gaps(body_angular_velocity(d_sub, rate_hz), t_sub, rate_hz)
+        w_q[edge] = np.nan
     ok = np.isfinite(w_q).all(axis=1) & np.isfinite(g).all(axis=1)
     scale = _rms(g[ok])
     if ok.sum() < 10 or not scale >= MIN_GYRO_RMS_RAD_S:
@@ -305,8 +354,8 @@ def check_onboard(thigh, shank, rate_hz: float) -> OnboardCheck:
     checks, mats, notes, warns = [], [], [], []
     for name, s in (("thigh", thigh), ("shank", shank)):
         d_file = quat_wxyz_to_matrix(np.asarray(s.quat_wxyz, float))
-        fc = _frame_fit(s.time_s, d_file, s.gyro_rad_s, rate_hz)
-        d = d_file @ fc.c_o_s
+        fc = _frame_fit(s.time_s, d_file, s.gyro_rad_s, rate_hz, s.quat_wxyz)
+        d = d_file @ fc.c_o_s if fc.verdict == "realigned" else d_file  # else C is identity
         if fc.verdict == "realigned":
             notes.append(
                 f"the {name} sensor's onboard orientation is of a frame {fc.rotation_deg:.0f} "
@@ -343,7 +392,8 @@ def check_onboard(thigh, shank, rate_hz: float) -> OnboardCheck:
             "from +Z (mean specific force in that frame: another axis convention, e.g. NED): "
             "both are turned so that Z is up (the knee angle does not change)"
         )
-    qa, qb = (matrix_to_quat_wxyz(d) for d in mats)
     if not notes and e is None:  # nothing corrected: the file's quaternions, bit for bit
         qa, qb = np.asarray(thigh.quat_wxyz, float), np.asarray(shank.quat_wxyz, float)
+    else:
+        qa, qb = (matrix_to_quat_wxyz(d) for d in mats)
     return OnboardCheck(qa, qb, checks[0], checks[1], up, tuple(notes), tuple(warns))

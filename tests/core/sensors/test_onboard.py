@@ -25,10 +25,14 @@ from analysis.core.kinematics.rotations import (
 )
 from analysis.core.sensors.imu import ImuSeries
 from analysis.core.sensors.onboard import (
+    FIT_BLOCK_SAMPLES,
+    FIT_MAX_SAMPLES,
     MAX_RESIDUAL_FRACTION,
+    _frame_fit,
     _global_up,
     check_frame,
     check_onboard,
+    fit_blocks,
 )
 from analysis.io.imu import read_imu
 from tests.synthetic import RATE_HZ, raw_hinge
@@ -282,3 +286,24 @@ def test_the_sidecar_figures_are_strict_json(hinge):
 def test_no_gyroscope_is_not_checked(hinge):
     a, _ = hinge
     assert check_frame(a.time_s, a.quat_wxyz, None, RATE_HZ).verdict == "not checked"
+
+
+def test_a_long_recording_is_fitted_on_an_even_subsample():
+    """Longer than FIT_MAX_SAMPLES: the frame fit runs on blocks spread over the recording
+    (issue 26) and finds the same segment rotation, residuals and verdicts as on every sample."""
+    _, imu, _ = raw_hinge(duration_s=400.0)  # 40,000 samples at 100 Hz
+    a, b = imu["thigh"], imu["shank"]
+    n = a.time_s.size
+    assert n > FIT_MAX_SAMPLES
+    blocks = fit_blocks(n)
+    assert blocks.size == (FIT_MAX_SAMPLES // FIT_BLOCK_SAMPLES) * (FIT_BLOCK_SAMPLES + 2)
+    assert blocks.min() == 0 and blocks.max() == n - 1
+    c = Rotation.from_rotvec([30.0, -20.0, 10.0], degrees=True).as_matrix()
+    fa = _segment_frame(a, c)
+    sub = check_frame(fa.time_s, fa.quat_wxyz, fa.gyro_rad_s, RATE_HZ)
+    full = _frame_fit(fa.time_s, quat_wxyz_to_matrix(fa.quat_wxyz), fa.gyro_rad_s, RATE_HZ)
+    assert sub.verdict == full.verdict == "realigned"
+    assert np.degrees(Rotation.from_matrix(sub.c_o_s.T @ full.c_o_s).magnitude()) < 0.2
+    assert sub.residual_fraction == pytest.approx(full.residual_fraction, rel=0.1)
+    assert sub.aligned_fraction < 0.05
+    assert check_frame(b.time_s, b.quat_wxyz, b.gyro_rad_s, RATE_HZ).verdict == "same frame"
