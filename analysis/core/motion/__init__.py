@@ -8,6 +8,7 @@ __exports__ = {
     "MotionInputs": "features",
     "MotionTimeline": "classify",
     "classify_motion": "classify",
+    "classify_motion_decimated": "decimate",
     "inclination_deg": "features",
     "motion_inputs_from_orientations": "classify",
     "segment_long_axes": "features",

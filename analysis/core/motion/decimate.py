@@ -1,0 +1,147 @@
+"""The motion classes at the cost they need: classified on decimated signals, mapped back.
+
+The classes live below a few hertz (:mod:`analysis.core.motion.features` low-passes every
+feature at 0.8-6 Hz before it thresholds it), so :func:`classify_motion_decimated` runs
+:func:`analysis.core.motion.classify.classify_motion` unchanged on every ``q``-th sample of the
+inputs, at about :data:`CLASSIFY_RATE_HZ` (a recording at 128 Hz: 32 Hz; block means were
+tried first: their 6 % attenuation at the 6 Hz swing low-pass lost gait strides near the
+2 rad/s swing threshold, and with them the long axes, on a cohort trial) and returns a :class:`~analysis.core.motion.classify.MotionTimeline` at the input's rate:
+
+* each sample takes the label of the nearest classified sample (a sample with a missing input is "unknown", as in the
+  full-rate classifier); the windows are the runs of those labels, with the decimated
+  windows' details;
+* the events that a sign rule reads at a sample are refined at the full rate: each mid-swing
+  peak to the largest shank rate about the knee axis within q samples of it, and the flights'
+  take-off and landing found again on the full-rate specific force (only when the decimated
+  timeline has a jump);
+* the inclinations are interpolated to the full rate, the cadence repeated.
+
+The rules of the classes stay in ``features.py`` / ``classify.py``; this module only changes
+the rate they run at. The method (:func:`analysis.core.flexion.knee_flexion`) still runs the
+full-rate classifier: the decimated one does not yet meet the agreement the switch needs
+(issue 26: >= 99 % of samples, identical signs, datums within 0.2 deg) on every recording. ``bench/motion_decimation.py`` measures the agreement with the
+full-rate classifier (labels, sign verdicts, datums) on the synthetic motions, the cohort and
+the real recordings; ``tests/core/motion/test_decimate.py`` checks it on the synthetic ones.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from analysis.core.motion.classify import MotionInputs, MotionTimeline, classify_motion
+from analysis.core.motion.features import CODE, LABELS, flights, label_runs, unit, unwrapped
+
+__all__ = ["CLASSIFY_RATE_HZ", "decimation_factor", "classify_motion_decimated"]
+
+#: the lowest rate the classes are computed at (Hz): 5 x the highest feature low-pass (6 Hz)
+CLASSIFY_RATE_HZ = 30.0
+
+
+def decimation_factor(rate_hz: float) -> int:
+    """Decimation factor q: the largest integer keeping the rate at or above
+    :data:`CLASSIFY_RATE_HZ` (1: the recording is classified as it is)."""
+    return max(1, int(float(rate_hz) // CLASSIFY_RATE_HZ))
+
+
+def _picked(x: np.ndarray | None, q: int) -> np.ndarray | None:
+    """Every ``q``-th row of ``x`` (from the first)."""
+    return None if x is None else np.asarray(x, float)[::q]
+
+
+def _decimated(inputs: MotionInputs, q: int) -> MotionInputs:
+    return replace(
+        inputs,
+        gyro_a_rad_s=_picked(inputs.gyro_a_rad_s, q),
+        gyro_b_rad_s=_picked(inputs.gyro_b_rad_s, q),
+        up_a=_picked(inputs.up_a, q),
+        up_b=_picked(inputs.up_b, q),
+        theta_deg=_picked(unwrapped(inputs.theta_deg), q),
+        acc_a_m_s2=_picked(inputs.acc_a_m_s2, q),
+        acc_b_m_s2=_picked(inputs.acc_b_m_s2, q),
+    )
+
+
+def _swing_peaks_s(peaks_s, inputs: MotionInputs, rate_hz: float, q: int) -> tuple:
+    """Each decimated mid-swing peak moved to the full-rate sample of largest shank rate about
+    the knee axis (in the peak's polarity) within ``q`` samples of it."""
+    if not len(peaks_s):
+        return ()
+    y = np.asarray(inputs.gyro_b_rad_s, float) @ unit(inputs.axis_b)
+    n = y.size
+    start = np.rint(np.asarray(peaks_s, float) * rate_hz).astype(np.int64)
+    idx = np.clip(start[:, None] + np.arange(-q, q + 1), 0, n - 1)
+    seg = np.nan_to_num(y[idx], nan=0.0)
+    centre = seg[:, q]
+    pol = np.where(centre < 0, -1.0, 1.0)[:, None]
+    best = idx[np.arange(idx.shape[0]), np.argmax(pol * seg, axis=1)]
+    return tuple(float(k) / rate_hz for k in best)
+
+
+def _flights_s(inputs: MotionInputs, codes: np.ndarray, rate_hz: float):
+    """The flights' take-off and landing times (s) on the full-rate specific force, those whose
+    take-off and landing samples are inside jump windows (as the full-rate classifier keeps)."""
+    takeoff, landing = flights(inputs, rate_hz)
+    jump = codes == CODE["jump"]
+    inside = jump[takeoff] & jump[np.minimum(landing, codes.size - 1)]
+    return (
+        tuple(float(k) / rate_hz for k in takeoff[inside]),
+        tuple(float(k) / rate_hz for k in landing[inside]),
+    )
+
+
+def _windows(codes: np.ndarray, coarse: MotionTimeline, rate_hz: float) -> tuple:
+    """Runs of one label of the full-rate codes, with the detail of the decimated window of the
+    same label that the run starts in."""
+    details = {}
+    for a, b, lab, det in coarse.windows:
+        details.setdefault(lab, []).append((a, b, det))
+    out = []
+    for a, b in zip(*label_runs(codes), strict=True):
+        lab = LABELS[int(codes[a])]
+        t0, t1 = float(a) / rate_hz, float(b) / rate_hz
+        det = next((d for s, e, d in details.get(lab, ()) if s <= t0 + 1e-9 < e), "")
+        out.append((t0, t1, lab, det))
+    return tuple(out)
+
+
+def classify_motion_decimated(inputs: MotionInputs, rate_hz: float) -> MotionTimeline:
+    """:func:`~analysis.core.motion.classify.classify_motion` on every ``q``-th sample of ``inputs`` at
+    about :data:`CLASSIFY_RATE_HZ`, mapped back to ``rate_hz`` (module docstring). The same
+    sign-free features, so it runs before the flexion sign and the datum (McGrath et al. 2018,
+    section 2); the full-rate classifier itself when ``rate_hz`` is below twice that rate."""
+    rate = float(rate_hz)
+    if not (np.isfinite(rate) and rate > 0):
+        raise ValueError(f"rate_hz must be positive, got {rate_hz!r}")
+    q = decimation_factor(rate)
+    if q == 1:
+        return classify_motion(inputs, rate)
+    n = inputs.n
+    coarse = classify_motion(_decimated(inputs, q), rate / q)
+    nearest = np.minimum(np.rint(np.arange(n) / q).astype(np.int64), coarse.codes.size - 1)
+    codes = coarse.codes[nearest]
+    valid = np.isfinite(np.asarray(inputs.theta_deg, float))
+    for v in (inputs.gyro_a_rad_s, inputs.gyro_b_rad_s, inputs.up_a, inputs.up_b):
+        valid &= np.isfinite(np.asarray(v, float)).all(axis=1)
+    codes[~valid] = CODE["unknown"]
+    events = dict(coarse.events)
+    events["swing_peak_s"] = _swing_peaks_s(coarse.events.get("swing_peak_s", ()), inputs, rate, q)
+    if inputs.acc_a_m_s2 is not None and (coarse.codes == CODE["jump"]).any():
+        events["takeoff_s"], events["landing_s"] = _flights_s(inputs, codes, rate)
+    t_full = np.arange(n, dtype=float)
+    t_coarse = np.arange(coarse.codes.size, dtype=float) * q
+
+    def spread(x):
+        return None if x is None else np.interp(t_full, t_coarse, x)
+
+    return MotionTimeline(
+        rate_hz=rate,
+        codes=codes,
+        windows=_windows(codes, coarse, rate),
+        events=events,
+        thigh_inclination_deg=spread(coarse.thigh_inclination_deg),
+        shank_inclination_deg=spread(coarse.shank_inclination_deg),
+        cadence_spm=None if coarse.cadence_spm is None else coarse.cadence_spm[nearest],
+        notes=coarse.notes + (f"classified at {rate / q:.4g} Hz (every {q}th sample)",),
+    )
