@@ -91,7 +91,9 @@ def cycle() -> dict:
         prev = None
         for r, n, y in zip(recs, n_rec, yaw, strict=True):
             s = r.sensors[plc]
-            q = Rotation.from_euler("z", y) * Rotation.from_quat(s["quat_wxyz"][:n], scalar_first=True)
+            q = Rotation.from_euler("z", y) * Rotation.from_quat(
+                s["quat_wxyz"][:n], scalar_first=True
+            )
             if prev is not None:
                 for k, v in _transition(prev, q[0], s["mag_ut"][0], rate).items():
                     parts[k].append(v)

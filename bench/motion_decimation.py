@@ -119,8 +119,11 @@ def cohort_rows(subjects=("Y1", "Y2"), trials=(6, 7, 8, 9, 10)) -> list[dict]:
             rec = simulate_recording(params, wp, s, tr)
             se = {
                 p: ImuSeries(
-                    np.asarray(d["time_us"], float) * 1e-6, d["quat_wxyz"], d["gyro_rad_s"],
-                    d["acc_m_s2"], d["mag_ut"],
+                    np.asarray(d["time_us"], float) * 1e-6,
+                    d["quat_wxyz"],
+                    d["gyro_rad_s"],
+                    d["acc_m_s2"],
+                    d["mag_ut"],
                 )  # fmt: skip
                 for p, d in rec.sensors.items()
             }
@@ -135,7 +138,10 @@ def real_rows(realdata: Path = REALDATA) -> list[dict]:
     from analysis.core.estimate import flexion_from_imus
 
     rows = []
-    for folder, triads in (("addbiomechanics-expert1", EXPERT1), ("addbiomechanics-expert2", EXPERT2)):
+    for folder, triads in (
+        ("addbiomechanics-expert1", EXPERT1),
+        ("addbiomechanics-expert2", EXPERT2),
+    ):
         for trc in sorted((realdata / folder).glob("*.trc")):
             if trc.stem.startswith("static"):
                 continue

@@ -217,7 +217,9 @@ def check_frame(
     n = np.asarray(quat_wxyz).shape[0]
     if fit_blocks(n) is not None:
         return _frame_fit(time_s, None, gyro_rad_s, rate_hz, quat_wxyz)
-    return _frame_fit(time_s, quat_wxyz_to_matrix(np.asarray(quat_wxyz, float)), gyro_rad_s, rate_hz)
+    return _frame_fit(
+        time_s, quat_wxyz_to_matrix(np.asarray(quat_wxyz, float)), gyro_rad_s, rate_hz
+    )
 
 
 def fit_blocks(n: int) -> np.ndarray | None:
