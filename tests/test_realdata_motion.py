@@ -65,7 +65,6 @@ KNOWN_GAPS: dict[tuple[str, str, str, str], str] = {
         "datum",
     ): "datum sit-to-stand:standing off by -14 deg, stated +-5",
     ("STSweakLegs1", "l", "imu", "datum"): "datum sit-to-stand:standing off by -14 deg, stated +-5",
-    ("squatsAsym1", "r", "markers", "labels"): "labels agree on 0 %",
     (
         "squatsAsym1",
         "r",
@@ -73,7 +72,7 @@ KNOWN_GAPS: dict[tuple[str, str, str, str], str] = {
         "sign",
     ): "virtual IMUs: the sign rules decide wrong (straight-leg-median:accelerometer-joint-position)",
     ("squatsAsym1", "r", "imu", "datum"): "datum geometry off by +60 deg, stated +-30",
-    ("squatsAsym1", "r", "imu", "labels"): "labels agree on 0 %",
+    ("squatsAsym1", "r", "imu", "labels"): "labels agree on 61 %",
     ("squatsAsym1", "l", "imu", "datum"): "datum geometry off by +44 deg, stated +-30",
     ("DJ3", "r", "imu", "datum"): "datum most-extended off by +7 deg, stated +-6",
     ("DJAsym1", "r", "imu", "datum"): "datum most-extended off by +7 deg, stated +-6",

@@ -158,6 +158,8 @@ MOVING_DEG_S = 10.0
 #: the subject stands, though the knee and thigh still settle (the real trials' standing,
 #: knees below 30 deg and the hip below 45, begins within ~0.2 s of it; docs/motion.md)
 UPRIGHT_EXTEND_S = 0.2
+#: a squat between two upright dwells ends where the legs rest for this long (s)
+UPRIGHT_MIN_REST_S = 0.15
 #: pauses shorter than this (s) inside a movement are bridged (the momentary stop of the
 #: thigh at seat-off, engineering)
 MOVING_BRIDGE_S = 0.3
@@ -665,6 +667,10 @@ def posture_passages(
     moving = thigh_moving | (np.abs(np.gradient(np.nan_to_num(knee_lp))) * dps >= MOVING_DEG_S)
     # a pause shorter than MOVING_BRIDGE_S (seat-off, the bottom of a squat) is still moving
     bridge = win_samples(MOVING_BRIDGE_S, rate_hz)
+    # ... but to tell a movement that comes to rest from one that never does (pedalling),
+    # a rest of UPRIGHT_MIN_REST_S in an upright dwell is enough (between two real squats the
+    # legs rest for 0.2-0.3 s)
+    resting = ~maximum_filter1d(moving, win_samples(UPRIGHT_MIN_REST_S, rate_hz), mode="nearest")
     moving = maximum_filter1d(moving, bridge, mode="nearest")
     thigh_slow = np.abs(np.gradient(np.nan_to_num(thigh_deg))) * dps < SIT_STILL_DEG_S
     st, en, kind = _zones(thigh_deg, thigh_slow, rate_hz, shank_deg)
@@ -679,6 +685,8 @@ def posture_passages(
         cap = win_samples(MAX_PASSAGE_S / 2, rate_hz)
         seat = _dwell_limits(p0, p1, (st, en, kind), cap, cap)
         a, b, bounded = _extend(p0, p1, moving & ~barrier, seat)
+        if not bounded and before == "U" and after == "U":
+            bounded = _extend(p0, p1, ~resting & ~barrier, seat)[2]
         # a transition from or to a seat may stop at half of its dwell (a seated thigh moves
         # with the trunk); anything else must come to rest (pedalling never does)
         bounded = bounded or ("S" in (before, after) and seat != (cap, cap))
