@@ -94,7 +94,7 @@ def main(argv: list[str] | None = None) -> int:
         df = evaluate_all(args.shared, trials, windows)
         args.out.parent.mkdir(parents=True, exist_ok=True)
         lines = summary(df)
-        write_table(df, args.out, float_format="%.2f")
+        write_table(df, args.out, float_format="%.4f")
         with open(args.out.with_suffix(".md"), "a", encoding="utf-8") as f:
             f.write("\n" + "\n".join(f"- {ln}" for ln in lines) + "\n")
         with pd.option_context("display.width", 250, "display.max_columns", 30):

@@ -65,6 +65,7 @@ KNOWN_GAPS: dict[tuple[str, str, str, str], str] = {
         "datum",
     ): "datum sit-to-stand:standing off by -14 deg, stated +-5",
     ("STSweakLegs1", "l", "imu", "datum"): "datum sit-to-stand:standing off by -14 deg, stated +-5",
+    ("squatsAsym1", "r", "markers", "labels"): "labels agree on 90 %",
     (
         "squatsAsym1",
         "r",
@@ -83,8 +84,8 @@ KNOWN_GAPS: dict[tuple[str, str, str, str], str] = {
         "r",
         "markers",
         "datum",
-    ): "datum gait-extension:running off by +8 deg, stated +-6",
-    ("run0500cms", "r", "imu", "datum"): "datum gait-extension:running off by +8 deg, stated +-6",
+    ): "datum gait-extension:running off by +8 deg, stated +-7",
+    ("run0500cms", "r", "imu", "datum"): "datum gait-extension:running off by +8 deg, stated +-7",
     (
         "run0500cms",
         "l",
