@@ -43,56 +43,11 @@ CASES = [(r.trial, r.leg, path) for r in TRIALS.itertuples() for path in ("marke
 
 #: (trial, leg, path, bound) -> why it does not hold yet
 KNOWN_GAPS: dict[tuple[str, str, str, str], str] = {
-    ("STSAsym1", "r", "markers", "datum"): "datum sit-to-stand:standing off by -14 deg, stated +-5",
     ("STSAsym1", "r", "markers", "labels"): "labels agree on 85 %",
-    ("STSAsym1", "r", "imu", "datum"): "datum sit-to-stand:standing off by -14 deg, stated +-5",
     ("STSAsym1", "r", "imu", "labels"): "labels agree on 82 %",
-    ("STSAsym1", "l", "markers", "datum"): "datum sit-to-stand:standing off by -8 deg, stated +-4",
-    ("STSAsym1", "l", "imu", "datum"): "datum sit-to-stand:standing off by -8 deg, stated +-4",
     ("STSAsym1", "l", "imu", "labels"): "labels agree on 80 %",
-    (
-        "STSweakLegs1",
-        "r",
-        "markers",
-        "datum",
-    ): "datum sit-to-stand:standing off by -17 deg, stated +-7",
-    ("STSweakLegs1", "r", "imu", "datum"): "datum sit-to-stand:standing off by -17 deg, stated +-7",
     ("STSweakLegs1", "r", "imu", "labels"): "labels agree on 85 %",
-    (
-        "STSweakLegs1",
-        "l",
-        "markers",
-        "datum",
-    ): "datum sit-to-stand:standing off by -14 deg, stated +-5",
-    ("STSweakLegs1", "l", "imu", "datum"): "datum sit-to-stand:standing off by -14 deg, stated +-5",
-    ("squatsAsym1", "r", "markers", "labels"): "labels agree on 90 %",
-    (
-        "squatsAsym1",
-        "r",
-        "imu",
-        "sign",
-    ): "virtual IMUs: the sign rules decide wrong (straight-leg-median:accelerometer-joint-position)",
-    ("squatsAsym1", "r", "imu", "datum"): "datum geometry off by +60 deg, stated +-30",
-    ("squatsAsym1", "r", "imu", "labels"): "labels agree on 61 %",
-    ("squatsAsym1", "l", "imu", "datum"): "datum geometry off by +44 deg, stated +-30",
-    ("DJ3", "r", "imu", "datum"): "datum most-extended off by +7 deg, stated +-6",
-    ("DJAsym1", "r", "imu", "datum"): "datum most-extended off by +7 deg, stated +-6",
-    ("DJAsym1", "l", "markers", "datum"): "datum most-extended off by -7 deg, stated +-6",
-    ("DJAsym1", "l", "imu", "datum"): "datum most-extended off by -7 deg, stated +-6",
-    (
-        "run0500cms",
-        "r",
-        "markers",
-        "datum",
-    ): "datum gait-extension:running off by +8 deg, stated +-7",
-    ("run0500cms", "r", "imu", "datum"): "datum gait-extension:running off by +8 deg, stated +-7",
-    (
-        "run0500cms",
-        "l",
-        "markers",
-        "datum",
-    ): "datum gait-extension:running off by +10 deg, stated +-7",
-    ("run0500cms", "l", "imu", "datum"): "datum gait-extension:running off by +10 deg, stated +-7",
+    ("squatsAsym1", "r", "imu", "labels"): "labels agree on 70 %",
 }
 
 

@@ -210,10 +210,12 @@ def test_datum_evidence_within_its_uncertainty_of_the_truth(kind, rule, path, pl
     assert abs(offset) <= 2.0 * e.uncertainty_deg, (offset, e)
 
 
-def test_the_running_prior_rises_with_cadence():
+def test_the_running_prior_is_the_calibrated_constant():
+    """No cadence dependence (the real 5 m/s run contradicts the earlier rising table), and a
+    one-sigma above the confident bound: a running datum is always flagged."""
     c = np.linspace(100.0, 300.0, 41)
-    v = DE.running_min_flexion_deg(c)
-    assert np.all(np.diff(v) >= 0) and v[0] == DE.RUN_EXTENSION_DEG and v[-1] > v[0]
+    np.testing.assert_array_equal(DE.running_min_flexion_deg(c), DE.RUN_EXTENSION_DEG)
+    assert DE.RUN_EXTENSION_SD_DEG > 5.0
 
 
 @pytest.mark.parametrize("path", PATHS)

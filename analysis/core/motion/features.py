@@ -166,7 +166,8 @@ MOVING_BRIDGE_S = 0.3
 
 # ----------------------------------------------------------------------------- stillness
 #: relaxed standing: RMS angular rate below this (rad/s, each segment) and a knee excursion
-#: below STANDING_MAX_KNEE_RANGE_DEG over 1 s (weight shifts, not steps; engineering values)
+#: below STANDING_MAX_KNEE_RANGE_DEG over QUIET_WINDOW_S (weight shifts, not steps; the real
+#: squats stand 1.1-1.3 s between squats, docs/motion.md; engineering values)
 STANDING_MAX_GYRO_RAD_S = 1.0
 STANDING_MAX_KNEE_RANGE_DEG = 10.0
 
@@ -724,7 +725,7 @@ def stillness(inputs: MotionInputs, rate_hz: float, knee_deg: np.ndarray):
         rms = moving_rms(lowpass(np.asarray(g, float), SWING_LOWPASS_HZ, rate_hz), win)
         quiet &= rms <= QUIET_MAX_GYRO_RAD_S
         slow &= rms <= STANDING_MAX_GYRO_RAD_S
-    slow &= ~(moving_range(knee_deg, win_samples(1.0, rate_hz)) > STANDING_MAX_KNEE_RANGE_DEG)
+    slow &= ~(moving_range(knee_deg, win) > STANDING_MAX_KNEE_RANGE_DEG)
     if inputs.acc_a_m_s2 is not None:
         for f in force_magnitudes(inputs, rate_hz):
             bad = uniform_filter1d((~np.isfinite(f)).astype(float), win, mode="nearest") > 0

@@ -140,9 +140,9 @@ def test_auto_from_walking_strides():
 
 def test_running_strides_use_the_running_prior_and_are_flagged():
     t = np.arange(int(8 * RATE)) / RATE
-    # 1.4 strides/s = 168 steps/min: the cadence table's minimum flexion at that cadence
+    # 1.4 strides/s = 168 steps/min: the running prior's minimum flexion
     low = float(DE.running_min_flexion_deg(168.0))
-    assert DE.RUN_EXTENSION_DEG < low < 20.0
+    assert low == DE.RUN_EXTENSION_DEG
     hip, knee = gait(t, cadence_hz=1.4, low_deg=low, excursion_deg=100.0)
     leg = Leg(1.5 * hip, knee, seed=6)
     d = leg.auto()
