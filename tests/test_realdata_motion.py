@@ -47,7 +47,6 @@ KNOWN_GAPS: dict[tuple[str, str, str, str], str] = {
     ("STSAsym1", "r", "imu", "labels"): "labels agree on 82 %",
     ("STSAsym1", "l", "imu", "labels"): "labels agree on 80 %",
     ("STSweakLegs1", "r", "imu", "labels"): "labels agree on 85 %",
-    ("squatsAsym1", "r", "imu", "labels"): "labels agree on 70 %",
 }
 
 

@@ -687,16 +687,17 @@ def posture_passages(
         seat = _dwell_limits(p0, p1, (st, en, kind), cap, cap)
         a, b, bounded = _extend(p0, p1, moving & ~barrier, seat)
         if not bounded and before == "U" and after == "U":
-            bounded = _extend(p0, p1, ~resting & ~barrier, seat)[2]
+            a, b, bounded = _extend(p0, p1, ~resting & ~barrier, seat)
         # a transition from or to a seat may stop at half of its dwell (a seated thigh moves
         # with the trunk); anything else must come to rest (pedalling never does)
         bounded = bounded or ("S" in (before, after) and seat != (cap, cap))
-        # and it reaches at most UPRIGHT_EXTEND_S into an upright dwell
-        up = _dwell_limits(p0, p1, (st, en, kind), cap, win_samples(UPRIGHT_EXTEND_S, rate_hz))
-        a, b = max(a, p0 - up[0]), min(b, p1 + up[1])
+        # what it is is judged over its whole extent; it is labelled at most
+        # UPRIGHT_EXTEND_S into an upright dwell
         change = thigh_deg if pitch_deg is None else pitch_deg
         p = (p0, p1, before, after)
         label = _passage_label(p, (a, b), change, knee_deg, rate_hz) if bounded else ""
+        up = _dwell_limits(p0, p1, (st, en, kind), cap, win_samples(UPRIGHT_EXTEND_S, rate_hz))
+        a, b = max(a, p0 - up[0]), min(b, p1 + up[1])
         if label == "rise-and-sit":  # a rise that sits back down before standing still
             top = p0 + int(np.nanargmin(np.asarray(thigh_deg[p0:p1], float)))
             masks["sit-to-stand"][a:top] = masks["stand-to-sit"][top:b] = True
