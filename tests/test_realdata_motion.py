@@ -43,10 +43,30 @@ CASES = [(r.trial, r.leg, path) for r in TRIALS.itertuples() for path in ("marke
 
 #: (trial, leg, path, bound) -> why it does not hold yet
 KNOWN_GAPS: dict[tuple[str, str, str, str], str] = {
-    ("STSAsym1", "r", "markers", "labels"): "labels agree on 85 %",
-    ("STSAsym1", "r", "imu", "labels"): "labels agree on 82 %",
-    ("STSAsym1", "l", "imu", "labels"): "labels agree on 80 %",
-    ("STSweakLegs1", "r", "imu", "labels"): "labels agree on 85 %",
+    (
+        "STSAsym1",
+        "r",
+        "markers",
+        "labels",
+    ): "85 %: 107 of the 266 scored seated samples are rising or lowering: the seated thigh keeps moving, so the passages reach half into the seated dwells",
+    (
+        "STSAsym1",
+        "r",
+        "imu",
+        "labels",
+    ): "82 %: as on the marker path (seated samples taken by the passages)",
+    (
+        "STSAsym1",
+        "l",
+        "imu",
+        "labels",
+    ): "80 %: the virtual IMUs' accelerometer geometry biases the thigh's long axis, so rises and sits are entered late (sitting or unknown)",
+    (
+        "STSweakLegs1",
+        "r",
+        "imu",
+        "labels",
+    ): "85 %: the start of each lowering is still standing (73 samples): the biased thigh axis leaves the upright zone late",
 }
 
 
