@@ -51,7 +51,14 @@ import numpy as np
 from analysis.core.axis.olsson import olsson_axis, specific_force_from_poses
 from analysis.core.axis.pca import MIN_SAMPLES, align_sign_from_dots, flexion_from_axes
 from analysis.core.axis.seel import seel_axis
-from analysis.core.datum.resolve import DatumResult, apply_datum, interval_mask, resolve_datums
+from analysis.core.datum.resolve import (
+    DatumInputs,
+    DatumResult,
+    StandingReference,
+    apply_datum,
+    interval_mask,
+    resolve_datums,
+)
 from analysis.core.flexion import FlexionResult, knee_flexion
 from analysis.core.kinematics.geometry import (
     SegmentGeometry,
@@ -286,11 +293,12 @@ def _triad_datum(res, sa, sb, geom, rate_hz, options: MethodOptions, start_time_
         swhere = f"{where}:static interval"
         t = float(start_time_s) + np.arange(sa.d_lab_s.shape[0]) / float(rate_hz)
         select = interval_mask(t, options.static_interval_s, swhere)
+    inputs = DatumInputs(
+        res.flexion_deg, rate_hz, res.axis_A, res.axis_B, vert, vert, geom, res.motion
+    )
     chosen, datums = resolve_datums(
-        options.datum, res.flexion_deg, rate_hz, res.axis_A, res.axis_B, sb.gyro_rad_s, vert,
-        vert, geom, res.motion, static_vertical=static_v, static_select=select,
-        static_where=swhere,
-    )  # fmt: skip
+        options.datum, inputs, StandingReference(static_v, select, swhere)
+    )
     return apply_datum(res, chosen), chosen, datums
 
 
@@ -324,10 +332,12 @@ def _imu_datum(res, a, b, d_a, d_b, rate, geom, options: MethodOptions, where):
     if options.static_interval_s is not None:
         swhere = f"{where}:static interval"
         select = interval_mask(a.time_s - a.time_s[0], options.static_interval_s, swhere)
+    inputs = DatumInputs(
+        res.flexion_deg, rate, res.axis_A, res.axis_B, vert, tilt, geom, res.motion
+    )
     chosen, datums = resolve_datums(
-        options.datum, res.flexion_deg, rate, res.axis_A, res.axis_B, b.gyro_rad_s, vert, tilt,
-        geom, res.motion, static_vertical=static_v, static_select=select, static_where=swhere,
-    )  # fmt: skip
+        options.datum, inputs, StandingReference(static_v, select, swhere)
+    )
     return apply_datum(res, chosen), chosen, datums
 
 

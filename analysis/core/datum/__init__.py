@@ -6,6 +6,8 @@ from analysis.exports import lazy_exports
 __exports__ = {
     "DATUMS": "resolve",
     "DatumEvidence": "evidence",
+    "DatumInputs": "resolve",
+    "StandingReference": "resolve",
     "DatumResult": "resolve",
     "apply_datum": "resolve",
     "auto_datum": "resolve",

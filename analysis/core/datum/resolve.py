@@ -77,6 +77,7 @@ from analysis.core.datum.evidence import (
     standing_evidence,
     walking_datum,
 )
+from analysis.core.kinematics.geometry import SegmentGeometry
 from analysis.core.kinematics.rotations import wrap_deg
 from analysis.core.kinematics.vertical import MIN_QUIET_UPRIGHT_S, Vertical
 from analysis.core.motion.classify import MotionTimeline
@@ -86,6 +87,8 @@ __all__ = [
     "DATUMS",
     "DatumEvidence",
     "DatumResult",
+    "DatumInputs",
+    "StandingReference",
     "auto_datum",
     "static_datum",
     "paper_datum",
@@ -156,8 +159,53 @@ def _conflicts(first: DatumEvidence, others: list[DatumEvidence]) -> list[str]:
     return out
 
 
-def _evidence(theta_deg, axis_a, axis_b, vertical, tilt, u_a, u_b, source, timeline):
+@dataclass(frozen=True)
+class DatumInputs:
+    """What the datum reads of one recording (:func:`auto_datum`, :func:`resolve_datums`).
+
+    theta_deg : (N,) eq.-3 angle in the output sign (deg) at ``rate_hz`` (Hz).
+    axis_a, axis_b : (3,) the signed knee axes in A and B.
+    vertical : the gravity direction for quiet samples (accelerometer or lab vertical).
+    tilt : the vertical at every sample (lab vertical or onboard orientation).
+    geometry : the recording's :class:`analysis.core.kinematics.geometry.SegmentGeometry`
+        (its ``u_a``, ``u_b`` knee-centre -> sensor vectors and ``source``), or None.
+    timeline : the motion classes of the same samples (:func:`analysis.core.motion.classify.
+        classify_motion`), or None (only the quiet-upright evidence and the fallbacks).
+    """
+
+    theta_deg: np.ndarray
+    rate_hz: float
+    axis_a: np.ndarray
+    axis_b: np.ndarray
+    vertical: Vertical
+    tilt: Vertical
+    geometry: SegmentGeometry | None = None
+    timeline: MotionTimeline | None = None
+
+
+@dataclass(frozen=True)
+class StandingReference:
+    """A standing recording for the ``static`` datum (:func:`resolve_datums`): ``vertical``, a
+    separate file's vertical in the two sensor frames, or ``select``, a boolean mask of an
+    interval of the recording's own vertical; ``where`` names it in error messages."""
+
+    vertical: Vertical | None = None
+    select: np.ndarray | None = None
+    where: str = "static"
+
+
+def _u(geometry: SegmentGeometry | None) -> tuple[np.ndarray | None, np.ndarray | None, str]:
+    """``(u_a, u_b, source)`` of a geometry, or ``(None, None, "")`` without one."""
+    if geometry is None:
+        return None, None, ""
+    return geometry.u_a, geometry.u_b, geometry.source
+
+
+def _evidence(inputs: DatumInputs):
     """Every datum evidence of :func:`auto_datum`, in its order (module docstring)."""
+    theta_deg, axis_a, axis_b = inputs.theta_deg, inputs.axis_a, inputs.axis_b
+    vertical, tilt, timeline = inputs.vertical, inputs.tilt, inputs.timeline
+    u_a, u_b, source = _u(inputs.geometry)
     geo = geometry_evidence(axis_a, axis_b, u_a, u_b, source)
     ev = [quiet_upright_evidence(vertical, axis_a, axis_b, u_a, u_b, timeline)]
     if timeline is None:
@@ -173,33 +221,18 @@ def _evidence(theta_deg, axis_a, axis_b, vertical, tilt, u_a, u_b, source, timel
     return ev + [most_extended_evidence(theta_deg, tilt, u_a, u_b, geo.value_deg), geo]
 
 
-def auto_datum(
-    theta_deg: np.ndarray,
-    rate_hz: float,
-    axis_a: np.ndarray,
-    axis_b: np.ndarray,
-    gyro_b_rad_s: np.ndarray,
-    vertical: Vertical,
-    tilt: Vertical,
-    u_a: np.ndarray | None,
-    u_b: np.ndarray | None,
-    geometry_source: str = "",
-    timeline: MotionTimeline | None = None,
-) -> DatumResult:
+def auto_datum(inputs: DatumInputs) -> DatumResult:
     """The ``auto`` datum from the recording alone (module docstring: evidence and precedence).
 
-    ``theta_deg`` (N,) eq.-3 angle in the output sign (deg) at ``rate_hz``; ``axis_a/axis_b``
-    the signed knee axes; ``gyro_b_rad_s`` (N, 3) shank gyroscope (body frame, kept for the
-    signature's callers); ``vertical`` the gravity direction for quiet samples (accelerometer
-    or lab vertical); ``tilt`` the vertical at every sample (lab vertical or onboard
-    orientation); ``u_a/u_b`` the knee-centre -> sensor vectors (None: no geometry);
-    ``timeline`` the motion classes of the same samples (:func:`analysis.core.motion.classify.
-    classify_motion`; None: only the quiet-upright evidence and the fallbacks). The first
+    ``inputs`` (:class:`DatumInputs`): the eq.-3 angle in the output sign, the signed knee
+    axes, the quiet samples' vertical and every sample's, the geometry and the motion classes
+    of the same samples. The first
     applicable evidence decides; a quiet-upright / walking disagreement beyond
     :data:`CONFLICT_SIGMAS` is a warning; everything but a quiet-upright stance or a walk of
     :data:`MIN_CONFIDENT_STRIDES` strides is flagged (``confident`` False, a warning line).
     """
-    ev = _evidence(theta_deg, axis_a, axis_b, vertical, tilt, u_a, u_b, geometry_source, timeline)
+    theta_deg = inputs.theta_deg
+    ev = _evidence(inputs)
     chosen = next((e for e in ev if e.applicable), None)
     jumps = next((e for e in ev if e.rule == "jump" and e.n > 0), None)
     if chosen is None:
@@ -242,8 +275,7 @@ def static_datum(
     vertical: Vertical,
     axis_a: np.ndarray,
     axis_b: np.ndarray,
-    u_a: np.ndarray | None,
-    u_b: np.ndarray | None,
+    geometry: SegmentGeometry | None,
     *,
     where: str,
     kind: str = "file",
@@ -253,10 +285,12 @@ def static_datum(
 
     ``vertical`` is the standing recording's vertical in the two sensor frames (a separate
     static file, or the main recording with ``select`` marking the interval); the knee axes
-    and geometry are the main recording's (the sensors did not move between the two).
+    and ``geometry`` (its knee-centre -> sensor vectors; None: not checked upright) are the main
+    recording's (the sensors did not move between the two).
     Raises InputError(``where``) when fewer than :data:`MIN_QUIET_UPRIGHT_S` of its samples are
     quiet and upright.
     """
+    u_a, u_b, _ = _u(geometry)
     ev = standing_evidence(vertical, axis_a, axis_b, u_a, u_b, rule=f"static-{kind}", select=select)
     if not ev.applicable:
         raise InputError(
@@ -312,58 +346,39 @@ def interval_mask(time_s: np.ndarray, interval_s: tuple[float, float], where: st
 
 
 def resolve_datums(
-    method: str,
-    theta_deg: np.ndarray,
-    rate_hz: float,
-    axis_a: np.ndarray,
-    axis_b: np.ndarray,
-    gyro_b_rad_s: np.ndarray,
-    vertical: Vertical,
-    tilt: Vertical,
-    geometry,
-    timeline: MotionTimeline | None = None,
-    *,
-    static_vertical: Vertical | None = None,
-    static_select: np.ndarray | None = None,
-    static_where: str = "static",
+    method: str, inputs: DatumInputs, standing: StandingReference | None = None
 ) -> tuple[DatumResult, dict[str, DatumResult]]:
     """All datums of one recording and the one ``method`` asks for (module docstring).
 
     ``method`` is one of :data:`DATUMS`, checked by :class:`analysis.core.options.MethodOptions`
     (which also makes sure that ``"static"`` comes with a standing recording). ``paper`` and
-    ``auto`` are always computed; ``static`` when a standing recording is given
-    (``static_vertical``, a separate file's vertical, or ``static_select``, a boolean mask of
-    an interval of this recording's ``vertical``). ``geometry`` is the recording's
-    :class:`analysis.core.kinematics.geometry.SegmentGeometry` (or None), ``timeline`` its motion classes
-    (:func:`analysis.core.motion.classify.classify_motion`, or None). A static recording that is not
+    ``auto`` are always computed (from ``inputs``, :class:`DatumInputs`); ``static`` when a
+    ``standing`` recording is given (:class:`StandingReference`: a separate file's vertical,
+    or a boolean mask of an interval of this recording's ``inputs.vertical``). A static
+    recording that is not
     a quiet upright stance raises InputError only when ``method == "static"``; otherwise that
     datum is unavailable (NaN, with the reason). Returns ``(chosen, {method: DatumResult})``.
     """
-    u_a = None if geometry is None else geometry.u_a
-    u_b = None if geometry is None else geometry.u_b
-    src = "" if geometry is None else geometry.source
-    out = {
-        "paper": paper_datum(),
-        "auto": auto_datum(
-            theta_deg,
-            rate_hz,
-            axis_a,
-            axis_b,
-            gyro_b_rad_s,
-            vertical,
-            tilt,
-            u_a,
-            u_b,
-            src,
-            timeline,
-        ),
-    }
+    standing = StandingReference() if standing is None else standing
+    static_vertical, static_select, static_where = (
+        standing.vertical,
+        standing.select,
+        standing.where,
+    )
+    vertical, axis_a, axis_b = inputs.vertical, inputs.axis_a, inputs.axis_b
+    out = {"paper": paper_datum(), "auto": auto_datum(inputs)}
     if static_vertical is not None or static_select is not None:
         kind = "file" if static_vertical is not None else "interval"
         sv = static_vertical if static_vertical is not None else vertical
         try:
             out["static"] = static_datum(
-                sv, axis_a, axis_b, u_a, u_b, where=static_where, kind=kind, select=static_select
+                sv,
+                axis_a,
+                axis_b,
+                inputs.geometry,
+                where=static_where,
+                kind=kind,
+                select=static_select,
             )
         except InputError as exc:
             if method == "static":

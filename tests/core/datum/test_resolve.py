@@ -20,6 +20,7 @@ from analysis.core.axis.pca import flexion_from_axes
 from analysis.core.datum import evidence as DE
 from analysis.core.datum import resolve as D
 from analysis.core.kinematics import vertical as V
+from analysis.core.kinematics.geometry import SegmentGeometry
 from analysis.core.kinematics.rotations import body_angular_velocity, wrap_deg
 from analysis.core.motion.classify import classify_motion, motion_inputs_from_orientations
 from analysis.errors import InputError
@@ -56,6 +57,10 @@ class Leg:
         self.knee = np.asarray(knee_deg, float)
         self.lab = lab
 
+    def geometry(self, source=""):
+        """This leg's knee-centre -> sensor vectors as a geometry record."""
+        return SegmentGeometry(self.u_a, self.u_b, source, np.nan, 0)
+
     def vertical(self):
         up = self.lab.apply([0.0, 0.0, 1.0])
         return V.vertical_from_orientations(self.d_a, self.d_b, up, RATE, "lab")
@@ -74,8 +79,9 @@ class Leg:
         v = self.vertical()
         ua, ub = (self.u_a, self.u_b) if geometry else (None, None)
         tl = self.timeline(geometry)
+        geo = SegmentGeometry(ua, ub, "", np.nan, 0) if geometry else None
         return D.auto_datum(
-            self.theta, RATE, self.axis_a, self.axis_b, self.gyro_b, v, v, ua, ub, "", tl
+            D.DatumInputs(self.theta, RATE, self.axis_a, self.axis_b, v, v, geo, tl)
         )
 
 
@@ -179,46 +185,40 @@ def test_static_datum_needs_a_quiet_upright_stance():
     t = np.arange(int(3 * RATE)) / RATE
     standing = Leg(0.0 * t, 0.0 * t + 1.0, seed=9)
     d = D.static_datum(
-        standing.vertical(), standing.axis_a, standing.axis_b, standing.u_a, standing.u_b,
-        where="s.trc",
-    )  # fmt: skip
+        standing.vertical(), standing.axis_a, standing.axis_b, standing.geometry(), where="s.trc"
+    )
     assert d.method == "static" and d.rule == "static-file"
     np.testing.assert_allclose(wrap_deg(standing.theta - d.value_deg), 0.0, atol=1e-6)
     # seated (thigh horizontal, knee 90 deg), perfectly still: quiet but not upright
     sitting = Leg(90.0 + 0 * t, 90.0 + 0 * t, seed=9)
     with pytest.raises(InputError, match=r"s\.trc: not a quiet upright stance.*0\.00 s upright"):
         D.static_datum(
-            sitting.vertical(), sitting.axis_a, sitting.axis_b, sitting.u_a, sitting.u_b,
-            where="s.trc",
-        )  # fmt: skip
+            sitting.vertical(), sitting.axis_a, sitting.axis_b, sitting.geometry(), where="s.trc"
+        )
     hip, knee = gait(t)
     walking = Leg(hip, knee, seed=9)
     with pytest.raises(InputError, match=r"0\.00 s quiet"):
         D.static_datum(
-            walking.vertical(), walking.axis_a, walking.axis_b, walking.u_a, walking.u_b,
-            where="s.trc",
-        )  # fmt: skip
+            walking.vertical(), walking.axis_a, walking.axis_b, walking.geometry(), where="s.trc"
+        )
 
 
 def test_resolve_datums_static_interval_and_unavailable_static():
     t, hip, knee = _standing_then_gait()
     leg = Leg(hip, knee, seed=10)
     v = leg.vertical()
-    args = (leg.theta, RATE, leg.axis_a, leg.axis_b, leg.gyro_b, v, v)
-
-    class Geo:
-        u_a, u_b, source = leg.u_a, leg.u_b, "test"
+    inputs = D.DatumInputs(leg.theta, RATE, leg.axis_a, leg.axis_b, v, v, leg.geometry("test"))
 
     sel = D.interval_mask(t, (0.2, 1.8), "x:static interval")
-    chosen, all_ = D.resolve_datums("static", *args, Geo, static_select=sel)
+    chosen, all_ = D.resolve_datums("static", inputs, D.StandingReference(select=sel))
     assert chosen.rule == "static-interval" and set(all_) == {"paper", "auto", "static"}
     assert chosen.value_deg == pytest.approx(all_["auto"].value_deg, abs=1e-9)
     moving = D.interval_mask(t, (3.0, 5.0), "x:static interval")
-    chosen, all_ = D.resolve_datums("auto", *args, Geo, static_select=moving)
+    chosen, all_ = D.resolve_datums("auto", inputs, D.StandingReference(select=moving))
     assert chosen.method == "auto" and np.isnan(all_["static"].value_deg)
     assert "not a quiet upright stance" in all_["static"].warnings[0]
     with pytest.raises(InputError, match="not a quiet upright stance"):
-        D.resolve_datums("static", *args, Geo, static_select=moving)
+        D.resolve_datums("static", inputs, D.StandingReference(select=moving))
     # an unknown datum and "static" without a standing recording: tests/core/test_options.py
 
 
@@ -240,9 +240,8 @@ def test_legs_vertical_recognises_a_y_up_lab():
     assert note.startswith("lab +Y")
     v = V.vertical_from_orientations(leg.d_a, leg.d_b, up, RATE, note)
     d = D.auto_datum(
-        leg.theta, RATE, leg.axis_a, leg.axis_b, leg.gyro_b, v, v, leg.u_a, leg.u_b, "",
-        leg.timeline(),
-    )  # fmt: skip
+        D.DatumInputs(leg.theta, RATE, leg.axis_a, leg.axis_b, v, v, leg.geometry(), leg.timeline())
+    )
     assert d.rule == "quiet-upright"
 
 
