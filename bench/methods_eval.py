@@ -30,6 +30,7 @@ from analysis.core.axis.online import OnlineAxis, forgetting_factor  # noqa: E40
 from analysis.core.flexion import knee_flexion  # noqa: E402
 from analysis.core.kinematics.geometry import geometry_from_poses  # noqa: E402
 from analysis.core.kinematics.rotations import quat_wxyz_to_matrix  # noqa: E402
+from analysis.core.kinematics.segments import PairedSegments  # noqa: E402
 
 #: the offline figure when the target was set (README benchmarks, this machine)
 OFFLINE_BEFORE_S = 0.46
@@ -80,9 +81,17 @@ def bench_offline(runs: int, h=None) -> dict:
         d_a, d_b = quat_wxyz_to_matrix(h.q_thigh_wxyz), quat_wxyz_to_matrix(h.q_shank_wxyz)
         geom = geometry_from_poses(d_a, h.p_thigh_m, d_b, h.p_shank_m)
         knee_flexion(
-            h.q_thigh_wxyz, h.q_shank_wxyz, h.gyro_thigh_rad_s, h.gyro_shank_rad_s,
-            geometry=geom, d_g_a=d_a, d_g_b=d_b, rate_hz=128.0,
-        )  # fmt: skip
+            PairedSegments.from_quaternions(
+                h.q_thigh_wxyz,
+                h.q_shank_wxyz,
+                h.gyro_thigh_rad_s,
+                h.gyro_shank_rad_s,
+                geometry=geom,
+                d_g_a=d_a,
+                d_g_b=d_b,
+                rate_hz=128.0,
+            )
+        )
 
     med = _median(run, runs)
     return {

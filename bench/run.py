@@ -44,6 +44,7 @@ import pandas as pd  # noqa: E402
 from analysis.core.axis.pca import estimate_axis, relative_angular_velocity  # noqa: E402
 from analysis.core.flexion import knee_flexion  # noqa: E402
 from analysis.core.kinematics.geometry import geometry_from_poses  # noqa: E402
+from analysis.core.kinematics.segments import PairedSegments  # noqa: E402
 from analysis.files import write_result  # noqa: E402
 from analysis.layout import scaled_model_path  # noqa: E402
 from analysis.stages.ingest import ingest_subject  # noqa: E402
@@ -69,7 +70,13 @@ def bench_throughput(runs: int) -> dict:
         d_a, d_b = quat_wxyz_to_matrix(h.q_thigh_wxyz), quat_wxyz_to_matrix(h.q_shank_wxyz)
         geom = geometry_from_poses(d_a, h.p_thigh_m, d_b, h.p_shank_m)
         knee_flexion(
-            h.q_thigh_wxyz, h.q_shank_wxyz, h.gyro_thigh_rad_s, h.gyro_shank_rad_s, geometry=geom
+            PairedSegments.from_quaternions(
+                h.q_thigh_wxyz,
+                h.q_shank_wxyz,
+                h.gyro_thigh_rad_s,
+                h.gyro_shank_rad_s,
+                geometry=geom,
+            )
         )
 
     med, times = _median_time(run, runs)

@@ -24,6 +24,7 @@ from scipy.spatial.transform import Rotation
 
 from analysis.cohort.hinge import hinge_trial
 from analysis.core.kinematics.rotations import body_angular_velocity, matrix_to_quat_wxyz
+from analysis.core.kinematics.segments import PairedSegments
 from analysis.core.sensors.imu import ImuSeries
 
 RATE_HZ = 100.0
@@ -1017,10 +1018,16 @@ def estimate_path(h, path, datum="paper"):
         d_a, d_b = quat_wxyz_to_matrix(a.quat_wxyz), quat_wxyz_to_matrix(b.quat_wxyz)
         acc = [a.acc_m_s2, b.acc_m_s2]
     r = est.result
-    inputs = motion_inputs_from_orientations(
-        d_a, d_b, a.gyro_rad_s, b.gyro_rad_s, r.axis_A, r.axis_B, r.flexion_deg,
-        acc_a_m_s2=acc[0], acc_b_m_s2=acc[1], u_a=est.geometry.u_a, u_b=est.geometry.u_b,
-    )  # fmt: skip
+    seg = PairedSegments(
+        d_a,
+        d_b,
+        a.gyro_rad_s,
+        b.gyro_rad_s,
+        acc_thigh_m_s2=acc[0],
+        acc_shank_m_s2=acc[1],
+        geometry=est.geometry,
+    )
+    inputs = motion_inputs_from_orientations(seg, r.axis_A, r.axis_B, r.flexion_deg)
     return est, inputs, float(rate)
 
 

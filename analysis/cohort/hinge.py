@@ -13,6 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from analysis.core.kinematics.segments import PairedSegments
+
 
 @dataclass
 class HingeTrial:
@@ -27,6 +29,17 @@ class HingeTrial:
     axis_shank_imu: np.ndarray  # (3,) true hinge axis in the shank IMU frame
     p_thigh_m: np.ndarray  # (N,3) thigh IMU origin in the lab, m
     p_shank_m: np.ndarray  # (N,3) shank IMU origin in the lab, m
+
+    def segments(self, **fields) -> PairedSegments:
+        """The two IMUs as the method's record (:class:`analysis.core.kinematics.segments.
+        PairedSegments`); ``fields`` its other fields (``geometry``, ``rate_hz``, ...)."""
+        return PairedSegments.from_quaternions(
+            self.q_thigh_wxyz,
+            self.q_shank_wxyz,
+            self.gyro_thigh_rad_s,
+            self.gyro_shank_rad_s,
+            **fields,
+        )
 
 
 def gait_like_flexion_deg(t_s: np.ndarray, cadence_hz: float = 0.9) -> np.ndarray:

@@ -43,7 +43,7 @@ wrapped into (-180, 180] and the result's ``datums`` holds every datum computed.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -66,7 +66,8 @@ from analysis.core.kinematics.geometry import (
     geometry_from_poses,
 )
 from analysis.core.kinematics.linalg import gemv, rowdot
-from analysis.core.kinematics.rotations import quat_wxyz_to_matrix, slerp_wxyz
+from analysis.core.kinematics.rotations import matrix_to_quat_wxyz, quat_wxyz_to_matrix, slerp_wxyz
+from analysis.core.kinematics.segments import PairedSegments
 from analysis.core.kinematics.vertical import (
     Vertical,
     legs_vertical,
@@ -82,6 +83,9 @@ from analysis.errors import InputError
 __all__ = [
     "TriadFlexion",
     "ImuFlexion",
+    "AxisFit",
+    "AXIS_ESTIMATORS",
+    "MAX_AXIS_DISAGREEMENT_DEG",
     "pair_imu_clocks",
     "flexion_from_triads",
     "flexion_from_imus",
@@ -208,33 +212,81 @@ def span_index(time_s: np.ndarray, span_s: tuple[float, float] | None) -> slice:
     return slice(i0, i1)
 
 
-def _pca_quality(res: FlexionResult) -> dict:
-    return {"name": "pc1_explained_variance", "value": float(res.quality), "unit": ""}
+@dataclass(frozen=True)
+class AxisFit:
+    """One axis estimator's knee axes in the thigh (A) and shank (B) frames and its quality
+    figure (``quality``: ``{"name", "value", "unit", ...}``), before the common sign."""
+
+    axis_a: np.ndarray
+    axis_b: np.ndarray
+    quality: dict
 
 
-def _alternative_axes(axis: str, d_a, d_b, gyro_a, gyro_b, acc_a, acc_b, q_a, q_b, where):
-    """Seel (2014) or Olsson (2020) axes in A and B and their quality figure (module docstring)."""
-    ok = np.isfinite(gyro_a).all(1) & np.isfinite(gyro_b).all(1)
-    ok &= np.isfinite(d_a.reshape(-1, 9)).all(1) & np.isfinite(d_b.reshape(-1, 9)).all(1)
-    if axis == "seel":
-        r = seel_axis(gyro_a[ok], gyro_b[ok], quat_thigh_wxyz=q_a[ok], quat_shank_wxyz=q_b[ok])
-        return (
-            r.axis_A,
-            r.axis_B,
-            {
-                "name": "rms_residual",
-                "value": r.rms_residual_rad_s,
-                "unit": "rad/s",
-                "one_axis": r.tied,
-            },
-        )
-    if acc_a is None or acc_b is None:
+def _finite(segments: PairedSegments, *, acc: bool = False) -> np.ndarray:
+    """(N,) samples whose gyroscopes and orientations (and, with ``acc``, specific forces) are
+    finite in both sensors."""
+    s = segments
+    ok = np.isfinite(s.gyro_thigh_rad_s).all(1) & np.isfinite(s.gyro_shank_rad_s).all(1)
+    ok &= np.isfinite(s.d_g_a.reshape(-1, 9)).all(1) & np.isfinite(s.d_g_b.reshape(-1, 9)).all(1)
+    if acc:
+        ok &= np.isfinite(s.acc_thigh_m_s2).all(1) & np.isfinite(s.acc_shank_m_s2).all(1)
+    return ok
+
+
+def _pca_fit(segments: PairedSegments, pca: FlexionResult, where: str) -> AxisFit:
+    """The paper's PCA axes (section 2), as :func:`analysis.core.flexion.knee_flexion` found them."""
+    quality = {"name": "pc1_explained_variance", "value": float(pca.quality), "unit": ""}
+    return AxisFit(pca.axis_A, pca.axis_B, quality)
+
+
+def _seel_fit(segments: PairedSegments, pca: FlexionResult, where: str) -> AxisFit:
+    """Seel et al. (2014) axes (:func:`analysis.core.axis.seel.seel_axis`) on the finite samples,
+    one physical axis through the orientations."""
+    s, ok = segments, _finite(segments)
+    q_a = s.q_thigh_wxyz if s.q_thigh_wxyz is not None else matrix_to_quat_wxyz(s.d_g_a)
+    q_b = s.q_shank_wxyz if s.q_shank_wxyz is not None else matrix_to_quat_wxyz(s.d_g_b)
+    r = seel_axis(
+        s.gyro_thigh_rad_s[ok],
+        s.gyro_shank_rad_s[ok],
+        quat_thigh_wxyz=q_a[ok],
+        quat_shank_wxyz=q_b[ok],
+    )
+    quality = {
+        "name": "rms_residual",
+        "value": r.rms_residual_rad_s,
+        "unit": "rad/s",
+        "one_axis": r.tied,
+        "converged": r.converged,
+    }
+    return AxisFit(r.axis_A, r.axis_B, quality)
+
+
+def _olsson_fit(segments: PairedSegments, pca: FlexionResult, where: str) -> AxisFit:
+    """Olsson et al. (2020) axes (:func:`analysis.core.axis.olsson.olsson_axis`) from the
+    gyroscopes and the specific forces; InputError (``where``) without accelerometers."""
+    s = segments
+    if s.acc_thigh_m_s2 is None or s.acc_shank_m_s2 is None:
         raise InputError(
             where, "axis olsson needs both sensors' accelerometers (none in the input)"
         )
-    ok &= np.isfinite(acc_a).all(1) & np.isfinite(acc_b).all(1)
-    r = olsson_axis(gyro_a[ok], gyro_b[ok], acc_a[ok], acc_b[ok], where=where)
-    return r.axis_A, r.axis_B, {"name": "axis_sd", "value": r.quality, "unit": "deg"}
+    ok = _finite(s, acc=True)
+    r = olsson_axis(
+        s.gyro_thigh_rad_s[ok],
+        s.gyro_shank_rad_s[ok],
+        s.acc_thigh_m_s2[ok],
+        s.acc_shank_m_s2[ok],
+        where=where,
+    )
+    return AxisFit(r.axis_A, r.axis_B, {"name": "axis_sd", "value": r.quality, "unit": "deg"})
+
+
+#: the knee-axis estimators (:data:`analysis.core.options.AXES`), each ``(segments, the PCA
+#: result of the same samples, where) -> AxisFit``, applied once by :func:`_flexion`
+AXIS_ESTIMATORS: dict[str, Callable[[PairedSegments, FlexionResult, str], AxisFit]] = {
+    "pca": _pca_fit,
+    "seel": _seel_fit,
+    "olsson": _olsson_fit,
+}
 
 
 #: an axis estimator whose axis is further than this from the PCA axis of the same samples
@@ -251,14 +303,15 @@ def _axis_angle_deg(u: np.ndarray, v: np.ndarray) -> float:
     return float(np.degrees(np.arccos(min(1.0, c))))
 
 
-def _with_axes(res: FlexionResult, d_a, d_b, axis_a, axis_b, name: str):
+def _with_axes(res: FlexionResult, d_a, d_b, fit: AxisFit, name: str):
     """The PCA result with another estimator's axes: same sign (``res.axis_B`` decided it),
     the thigh axis paired through the orientations, flexion by eqs. 2-3 (module docstring);
     and the angle of each axis from the PCA axis of the same samples (deg, in A and in B),
     with a warning beyond :data:`MAX_AXIS_DISAGREEMENT_DEG`. Returns ``(result, angles)``."""
-    axis_b = np.asarray(axis_b, float) * (1.0 if float(axis_b @ res.axis_B) >= 0 else -1.0)
-    dots = rowdot(gemv(d_b, axis_b), gemv(d_a, axis_a))
-    axis_a, agreement = align_sign_from_dots(np.asarray(axis_a, float), dots)
+    axis_b = np.asarray(fit.axis_b, float)
+    axis_b = axis_b * (1.0 if float(axis_b @ res.axis_B) >= 0 else -1.0)
+    dots = rowdot(gemv(d_b, axis_b), gemv(d_a, fit.axis_a))
+    axis_a, agreement = align_sign_from_dots(np.asarray(fit.axis_a, float), dots)
     theta, _, _ = flexion_from_axes(d_a, d_b, axis_a, axis_b)
     angles = {"A": _axis_angle_deg(axis_a, res.axis_A), "B": _axis_angle_deg(axis_b, res.axis_B)}
     warnings = tuple(res.warnings)
@@ -267,21 +320,43 @@ def _with_axes(res: FlexionResult, d_a, d_b, axis_a, axis_b, name: str):
             f"the {name} axis is {angles['A']:.0f} deg (thigh frame) and {angles['B']:.0f} deg "
             f"(shank frame) from the PCA axis of the same samples (> "
             f"{MAX_AXIS_DISAGREEMENT_DEG:.0f} deg): the estimators disagree; compare the angles "
-            "with --axis pca",
+            "with the PCA axis (MethodOptions.axis 'pca')",
         )
     out = replace(
-        res, flexion_deg=theta, axis_A=axis_a, axis_B=axis_b, axis_agreement=agreement,
+        res,
+        flexion_deg=theta,
+        axis_A=axis_a,
+        axis_B=axis_b,
+        axis_agreement=agreement,
         warnings=warnings,
-    )  # fmt: skip
+    )
     return out, angles
 
 
-def _triad_datum(res, sa, sb, geom, rate_hz, options: MethodOptions, start_time_s, vertical, where):
+def _flexion(
+    segments: PairedSegments, options: MethodOptions, where: str
+) -> tuple[FlexionResult, dict]:
+    """The method on the paired segments with the axis of ``options.axis``, the one table
+    :data:`AXIS_ESTIMATORS` applied once (module docstring): the PCA result decides the sign;
+    another estimator's axes take its place with that sign (:func:`_with_axes`), its quality
+    figure with their angles from the PCA axes. Returns ``(result, axis quality)``."""
+    pca = knee_flexion(segments, frame=options.frame)
+    fit = AXIS_ESTIMATORS[options.axis](segments, pca, where)
+    if options.axis == "pca":
+        return pca, fit.quality
+    res, angles = _with_axes(pca, segments.d_g_a, segments.d_g_b, fit, options.axis)
+    return res, {**fit.quality, "pca_axis_angle_deg": angles}
+
+
+def _triad_datum(
+    res, segments: PairedSegments, options: MethodOptions, vertical, start_time_s, where
+):
     """Datum step of :func:`flexion_from_triads`: the lab vertical ``vertical = (up, note)``
     through the triad frames (:mod:`analysis.core.kinematics.vertical`, :mod:`analysis.core.datum.resolve`);
     returns (result with the datum applied, chosen, all)."""
     up, note = vertical
-    vert = vertical_from_orientations(sa.d_lab_s, sb.d_lab_s, up, rate_hz, note)
+    rate_hz, geom = segments.rate_hz, segments.geometry
+    vert = vertical_from_orientations(segments.d_g_a, segments.d_g_b, up, rate_hz, note)
     static_v, select, swhere = None, None, "static"
     static = options.static_recording
     if static is not None:
@@ -291,7 +366,7 @@ def _triad_datum(res, sa, sb, geom, rate_hz, options: MethodOptions, start_time_
         static_v = vertical_from_orientations(ta.d_lab_s, tb.d_lab_s, up_s, static.rate_hz, note_s)
     if options.static_interval_s is not None:
         swhere = f"{where}:static interval"
-        t = float(start_time_s) + np.arange(sa.d_lab_s.shape[0]) / float(rate_hz)
+        t = float(start_time_s) + np.arange(segments.n_samples) / float(rate_hz)
         select = interval_mask(t, options.static_interval_s, swhere)
     inputs = DatumInputs(
         res.flexion_deg, rate_hz, res.axis_A, res.axis_B, vert, vert, geom, res.motion
@@ -302,15 +377,18 @@ def _triad_datum(res, sa, sb, geom, rate_hz, options: MethodOptions, start_time_
     return apply_datum(res, chosen), chosen, datums
 
 
-def _imu_datum(res, a, b, d_a, d_b, rate, geom, options: MethodOptions, where):
+def _imu_datum(res, segments: PairedSegments, time_s, options: MethodOptions, where):
     """Datum step of :func:`flexion_from_imus`: the accelerometers' vertical when still, the
     orientation's for the upright gate (:mod:`analysis.core.kinematics.vertical`,
-    :mod:`analysis.core.datum.resolve`)."""
-    tilt = vertical_from_orientations(d_a, d_b, (0.0, 0.0, 1.0), rate, "orientation (Earth Z up)")
+    :mod:`analysis.core.datum.resolve`); ``time_s`` the samples' times (s)."""
+    s, rate, geom = segments, segments.rate_hz, segments.geometry
+    tilt = vertical_from_orientations(
+        s.d_g_a, s.d_g_b, (0.0, 0.0, 1.0), rate, "orientation (Earth Z up)"
+    )
     vert = tilt
-    if a.acc_m_s2 is not None and b.acc_m_s2 is not None:
+    if s.acc_thigh_m_s2 is not None and s.acc_shank_m_s2 is not None:
         vert = vertical_from_accelerometers(
-            a.acc_m_s2, b.acc_m_s2, a.gyro_rad_s, b.gyro_rad_s, rate
+            s.acc_thigh_m_s2, s.acc_shank_m_s2, s.gyro_thigh_rad_s, s.gyro_shank_rad_s, rate
         )
     static_v: Vertical | None = None
     select, swhere = None, "static"
@@ -323,15 +401,15 @@ def _imu_datum(res, a, b, d_a, d_b, rate, geom, options: MethodOptions, where):
                 sa.acc_m_s2, sb.acc_m_s2, sa.gyro_rad_s, sb.gyro_rad_s, float(rs)
             )
         elif sa.quat_wxyz is not None and sb.quat_wxyz is not None:
+            d_sa, d_sb = quat_wxyz_to_matrix(sa.quat_wxyz), quat_wxyz_to_matrix(sb.quat_wxyz)
             static_v = vertical_from_orientations(
-                quat_wxyz_to_matrix(sa.quat_wxyz), quat_wxyz_to_matrix(sb.quat_wxyz),
-                (0.0, 0.0, 1.0), float(rs), "orientation (Earth Z up)",
-            )  # fmt: skip
+                d_sa, d_sb, (0.0, 0.0, 1.0), float(rs), "orientation (Earth Z up)"
+            )
         else:
             raise InputError(swhere, "a standing recording needs accelerometers or orientations")
     if options.static_interval_s is not None:
         swhere = f"{where}:static interval"
-        select = interval_mask(a.time_s - a.time_s[0], options.static_interval_s, swhere)
+        select = interval_mask(time_s - time_s[0], options.static_interval_s, swhere)
     inputs = DatumInputs(
         res.flexion_deg, rate, res.axis_A, res.axis_B, vert, tilt, geom, res.motion
     )
@@ -401,38 +479,21 @@ def flexion_from_triads(
         specific_force_from_poses(s.d_lab_s, s.origin / 1000.0, rate_hz, up_g=vertical[0])
         for s in (sa, sb)
     ]
-    res = knee_flexion(
+    segments = PairedSegments.from_quaternions(
         sa.quat_wxyz,
         sb.quat_wxyz,
         sa.gyro_rad_s,
         sb.gyro_rad_s,
-        frame=options.frame,
-        geometry=geom,
         d_g_a=sa.d_lab_s,
         d_g_b=sb.d_lab_s,
-        up_g=vertical[0],
         rate_hz=rate_hz,
         acc_thigh_m_s2=acc[0],
         acc_shank_m_s2=acc[1],
+        geometry=geom,
+        up_g=vertical[0],
     )
-    quality = _pca_quality(res)
-    if options.axis != "pca":
-        ja, jb, quality = _alternative_axes(
-            options.axis,
-            sa.d_lab_s,
-            sb.d_lab_s,
-            sa.gyro_rad_s,
-            sb.gyro_rad_s,
-            *acc,
-            sa.quat_wxyz,
-            sb.quat_wxyz,
-            where,
-        )
-        res, angles = _with_axes(res, sa.d_lab_s, sb.d_lab_s, ja, jb, options.axis)
-        quality = {**quality, "pca_axis_angle_deg": angles}
-    res, chosen, datums = _triad_datum(
-        res, sa, sb, geom, rate_hz, options, start_time_s, vertical, where
-    )
+    res, quality = _flexion(segments, options, where)
+    res, chosen, datums = _triad_datum(res, segments, options, vertical, start_time_s, where)
     return TriadFlexion(res, sa, sb, geom, usable, options.axis, quality, chosen, datums)
 
 
@@ -479,36 +540,20 @@ def flexion_from_imus(
         geom = geometry_from_accelerometers(
             d_a, a.gyro_rad_s, a.acc_m_s2, d_b, b.gyro_rad_s, b.acc_m_s2, rate
         )
-    res = knee_flexion(
+    segments = PairedSegments.from_quaternions(
         a.quat_wxyz,
         b.quat_wxyz,
         a.gyro_rad_s,
         b.gyro_rad_s,
-        frame=options.frame,
-        geometry=geom,
         d_g_a=d_a,
         d_g_b=d_b,
         rate_hz=float(rate),
         acc_thigh_m_s2=a.acc_m_s2,
         acc_shank_m_s2=b.acc_m_s2,
+        geometry=geom,
     )
-    quality = _pca_quality(res)
-    if options.axis != "pca":
-        ja, jb, quality = _alternative_axes(
-            options.axis,
-            d_a,
-            d_b,
-            a.gyro_rad_s,
-            b.gyro_rad_s,
-            a.acc_m_s2,
-            b.acc_m_s2,
-            a.quat_wxyz,
-            b.quat_wxyz,
-            where,
-        )
-        res, angles = _with_axes(res, d_a, d_b, ja, jb, options.axis)
-        quality = {**quality, "pca_axis_angle_deg": angles}
-    res, chosen, datums = _imu_datum(res, a, b, d_a, d_b, float(rate), geom, options, where)
+    res, quality = _flexion(segments, options, where)
+    res, chosen, datums = _imu_datum(res, segments, a.time_s, options, where)
     return ImuFlexion(
         res,
         a.time_s,

@@ -24,28 +24,34 @@ import numpy as np
 
 from analysis.core.axis.pca import (
     HELPER_SWITCH_DEG,
-    MIN_QUALITY,
-    MIN_RMS_SPEED_RAD_S,
-    MIN_SAMPLES,
     PcaAxes,
+    PcaThresholds,
     flexion_from_axes,
     pca_axes,
     segment_frame,
 )
-from analysis.core.kinematics.geometry import SegmentGeometry, straight_leg_angle
-from analysis.core.kinematics.rotations import quat_wxyz_to_matrix
+from analysis.core.kinematics.geometry import straight_leg_angle
+from analysis.core.kinematics.segments import PairedSegments
 from analysis.core.motion.classify import (
     MotionTimeline,
     classify_motion,
     motion_inputs_from_orientations,
 )
-from analysis.core.sign.decide import (
-    MAX_SENSOR_BIAS_DEG,
-    MIN_SIGN_MARGIN_DEG,
-    SignEvidence,
-    SignOutcome,
-    flexion_sign,
-)
+from analysis.core.sign.decide import SignEvidence, SignOutcome, SignThresholds, flexion_sign
+
+__all__ = ["FlexionResult", "FlexionThresholds", "knee_flexion"]
+
+
+@dataclass(frozen=True)
+class FlexionThresholds:
+    """The method's thresholds in one record (:func:`knee_flexion`): ``pca`` when the data
+    cannot define an axis (:class:`analysis.core.axis.pca.PcaThresholds`), ``sign`` the
+    straight-leg rule's (:class:`analysis.core.sign.decide.SignThresholds`), and
+    ``helper_switch_deg`` eq. 2's degenerate-case switch (:func:`segment_frame`)."""
+
+    pca: PcaThresholds = PcaThresholds()
+    sign: SignThresholds = SignThresholds()
+    helper_switch_deg: float = HELPER_SWITCH_DEG
 
 
 @dataclass(frozen=True)
@@ -107,7 +113,7 @@ class FlexionResult:
     motion: MotionTimeline | None = None
 
 
-def _result(theta, ax: PcaAxes, frame, helpers, theta0, sign: SignOutcome, motion) -> FlexionResult:
+def _result(theta, ax: PcaAxes, helpers, theta0, sign: SignOutcome, motion) -> FlexionResult:
     """Assemble :class:`FlexionResult` from the steps of :func:`knee_flexion` (sign applied)."""
     s_, rule, deciding, dec = sign.factor, sign.rule, sign.deciding, sign.fallback
     margin_deg = deciding.margin if rule.startswith("straight-leg:") else dec.margin_deg
@@ -115,11 +121,11 @@ def _result(theta, ax: PcaAxes, frame, helpers, theta0, sign: SignOutcome, motio
         flexion_deg=s_ * theta,
         axis_A=s_ * ax.axis_a,
         axis_B=s_ * ax.axis_b,
-        quality=ax.est_b.quality if frame == "B" else ax.est_a.quality,
+        quality=ax.quality,
         quality_A=ax.est_a.quality,
         quality_B=ax.est_b.quality,
         n_used=ax.est_b.n_used,
-        frame=frame,
+        frame=ax.frame,
         axis_agreement=ax.agreement,
         sign_rule=rule,
         sign_margin_deg=margin_deg,
@@ -138,45 +144,11 @@ def _result(theta, ax: PcaAxes, frame, helpers, theta0, sign: SignOutcome, motio
     )
 
 
-def _as_inputs(q_thigh_wxyz, q_shank_wxyz, gyro_thigh_rad_s, gyro_shank_rad_s, d_g_a, d_g_b):
-    """Shape checks of :func:`knee_flexion`; returns (d_g_a, d_g_b, w_a, w_b) as arrays."""
-    q_a = np.atleast_2d(np.asarray(q_thigh_wxyz, float))
-    q_b = np.atleast_2d(np.asarray(q_shank_wxyz, float))
-    w_a = np.atleast_2d(np.asarray(gyro_thigh_rad_s, float))
-    w_b = np.atleast_2d(np.asarray(gyro_shank_rad_s, float))
-    n = q_a.shape[0]
-    if q_a.shape != (n, 4) or q_b.shape != (n, 4) or w_a.shape != (n, 3) or w_b.shape != (n, 3):
-        raise ValueError(
-            "shapes must be (N,4),(N,4),(N,3),(N,3); got "
-            f"{q_a.shape}, {q_b.shape}, {w_a.shape}, {w_b.shape}"
-        )
-    d_g_a = quat_wxyz_to_matrix(q_a) if d_g_a is None else np.asarray(d_g_a, float)
-    d_g_b = quat_wxyz_to_matrix(q_b) if d_g_b is None else np.asarray(d_g_b, float)
-    if d_g_a.shape != (n, 3, 3) or d_g_b.shape != (n, 3, 3):
-        raise ValueError(f"d_g_a/d_g_b must be ({n}, 3, 3); got {d_g_a.shape}, {d_g_b.shape}")
-    return d_g_a, d_g_b, w_a, w_b
-
-
 def knee_flexion(
-    q_thigh_wxyz: np.ndarray,
-    q_shank_wxyz: np.ndarray,
-    gyro_thigh_rad_s: np.ndarray,
-    gyro_shank_rad_s: np.ndarray,
+    segments: PairedSegments,
     *,
     frame: str = "B",
-    geometry: SegmentGeometry | None = None,
-    min_samples: int = MIN_SAMPLES,
-    min_rms_speed_rad_s: float = MIN_RMS_SPEED_RAD_S,
-    min_quality: float = MIN_QUALITY,
-    min_sign_margin_deg: float = MIN_SIGN_MARGIN_DEG,
-    helper_switch_deg: float = HELPER_SWITCH_DEG,
-    d_g_a: np.ndarray | None = None,
-    d_g_b: np.ndarray | None = None,
-    max_sensor_bias_deg: float = MAX_SENSOR_BIAS_DEG,
-    up_g: np.ndarray = (0.0, 0.0, 1.0),
-    rate_hz: float | None = None,
-    acc_thigh_m_s2: np.ndarray | None = None,
-    acc_shank_m_s2: np.ndarray | None = None,
+    thresholds: FlexionThresholds = FlexionThresholds(),
 ) -> FlexionResult:
     """Knee flexion/extension from two IMUs with the auto-calibrating PCA method (section 2).
 
@@ -186,27 +158,19 @@ def knee_flexion(
 
     Parameters
     ----------
-    q_thigh_wxyz, q_shank_wxyz : (N, 4) scalar-first quaternions, IMU frame (A / B) -> common
-        global frame G (Z up).
-    gyro_thigh_rad_s, gyro_shank_rad_s : (N, 3) body-frame angular velocity, rad/s.
+    segments : :class:`analysis.core.kinematics.segments.PairedSegments`, the two sensors on
+        one clock (build it with ``PairedSegments.from_quaternions(q_thigh_wxyz, q_shank_wxyz,
+        gyro_thigh_rad_s, gyro_shank_rad_s, ...)``): the orientations IMU frame (A / B) ->
+        common global frame G, the body-frame angular velocities (rad/s); its ``geometry``
+        (knee-centre -> sensor vectors and, from markers, the knee-centre path; None leaves only
+        the gait rules) for the straight-leg and progression rules; its ``up_g``, the vertical
+        of G (the motion classes; the progression rule); its ``rate_hz``, needed by the motion
+        classes and the rules that read them (gait, tasks), which are left out when it is None;
+        its specific forces (or None), the motion classes' impacts and free fall (jumps).
     frame : "B" (paper) or "A": the frame whose PCA axis is the sign reference and whose
         quality is reported as ``quality``.
-    geometry : knee-centre -> sensor vectors (and, from markers, the knee-centre path) for the
-        straight-leg and progression rules (:func:`geometry_from_poses` or
-        :func:`geometry_from_accelerometers`); None leaves only the gait rules.
-    min_samples, min_rms_speed_rad_s, min_quality : AxisError thresholds (:func:`estimate_axis`).
-    min_sign_margin_deg : straight-leg margins below this are not decisive.
-    helper_switch_deg : eq.-2 degenerate-case switch (:func:`segment_frame`).
-    d_g_a, d_g_b : optional precomputed ``quat_wxyz_to_matrix(q_*)`` (N, 3, 3), to avoid
-        converting twice when the caller already has them (the quaternions are then unused
-        except for their shape check).
-    max_sensor_bias_deg : placement bound of the straight-leg reference bias
-        (:func:`straight_leg_bound_evidence`; the geometry estimator's error is added).
-    up_g : the vertical of G (the motion classes; the progression rule).
-    rate_hz : sample rate, Hz, of the (evenly sampled) series; needed by the motion classes
-        and the rules that read them (gait, tasks), which are left out when it is None.
-    acc_thigh_m_s2, acc_shank_m_s2 : (N, 3) body-frame specific force, or None: the motion
-        classes' impacts and free fall (jumps).
+    thresholds : :class:`FlexionThresholds` (the AxisError thresholds of :func:`estimate_axis`,
+        the straight-leg rule's margin and placement bound, eq. 2's helper switch).
 
     Returns
     -------
@@ -215,41 +179,28 @@ def knee_flexion(
     Raises
     ------
     analysis.errors.AxisError : the data cannot define an axis.
-    ValueError : inconsistent array shapes or an unknown ``frame``.
+    ValueError : an unknown ``frame`` (inconsistent shapes: when ``segments`` is built).
     """
     if frame not in ("A", "B"):
         raise ValueError(f"frame must be 'A' or 'B', got {frame!r}")
-    d_g_a, d_g_b, w_a, w_b = _as_inputs(
-        q_thigh_wxyz, q_shank_wxyz, gyro_thigh_rad_s, gyro_shank_rad_s, d_g_a, d_g_b
-    )
+    seg = segments
+    d_g_a, d_g_b = seg.d_g_a, seg.d_g_b
     ax = pca_axes(
-        d_g_a,
-        d_g_b,
-        w_a,
-        w_b,
-        frame,
-        min_samples=min_samples,
-        min_rms_speed_rad_s=min_rms_speed_rad_s,
-        min_quality=min_quality,
+        d_g_a, d_g_b, seg.gyro_thigh_rad_s, seg.gyro_shank_rad_s, frame, thresholds=thresholds.pca
     )
+    switch = thresholds.helper_switch_deg
     theta, d_a_s1, d_b_s2 = flexion_from_axes(
-        d_g_a, d_g_b, ax.axis_a, ax.axis_b, helper_switch_deg=helper_switch_deg
+        d_g_a, d_g_b, ax.axis_a, ax.axis_b, helper_switch_deg=switch
     )
-    _, helper_a = segment_frame(ax.axis_a, helper_switch_deg=helper_switch_deg)
-    _, helper_b = segment_frame(ax.axis_b, helper_switch_deg=helper_switch_deg)
+    _, helper_a = segment_frame(ax.axis_a, helper_switch_deg=switch)
+    _, helper_b = segment_frame(ax.axis_b, helper_switch_deg=switch)
+    geometry = seg.geometry
     theta0 = straight_leg_angle(geometry, d_a_s1, d_b_s2) if geometry is not None else np.nan
     motion = None
-    if rate_hz is not None:
-        inputs = motion_inputs_from_orientations(
-            d_g_a, d_g_b, w_a, w_b, ax.axis_a, ax.axis_b, theta, up_g=up_g,
-            acc_a_m_s2=acc_thigh_m_s2, acc_b_m_s2=acc_shank_m_s2,
-            u_a=None if geometry is None else geometry.u_a,
-            u_b=None if geometry is None else geometry.u_b,
-        )  # fmt: skip
-        motion = classify_motion(inputs, rate_hz)
+    if seg.rate_hz is not None:
+        inputs = motion_inputs_from_orientations(seg, ax.axis_a, ax.axis_b, theta)
+        motion = classify_motion(inputs, seg.rate_hz)
     sign = flexion_sign(
-        theta, ax.axis_b, ax.axis_b_g, w_b, d_g_a, d_g_b, theta0, geometry, rate_hz, motion,
-        max_sensor_bias_deg=max_sensor_bias_deg, min_sign_margin_deg=min_sign_margin_deg,
-        up_g=up_g,
-    )  # fmt: skip
-    return _result(theta, ax, frame, (helper_a, helper_b), theta0, sign, motion)
+        seg, theta, theta0, ax.axis_b, ax.axis_b_g, motion, thresholds=thresholds.sign
+    )
+    return _result(theta, ax, (helper_a, helper_b), theta0, sign, motion)

@@ -51,6 +51,17 @@ MIN_QUALITY = 0.5
 HELPER_SWITCH_DEG = 10.0
 
 
+@dataclass(frozen=True)
+class PcaThresholds:
+    """When the data cannot define a PCA axis (:func:`estimate_axis`, :class:`AxisError`):
+    fewer than ``min_samples`` finite samples, an RMS relative angular speed below
+    ``min_rms_speed_rad_s`` (rad/s), or a PC1 explained-variance ratio below ``min_quality``."""
+
+    min_samples: int = MIN_SAMPLES
+    min_rms_speed_rad_s: float = MIN_RMS_SPEED_RAD_S
+    min_quality: float = MIN_QUALITY
+
+
 # --------------------------------------------------------------------------------------------
 # eq. 1
 # --------------------------------------------------------------------------------------------
@@ -330,7 +341,8 @@ class PcaAxes:
 
     axis_a, axis_b : (3,) unit axes in A and B; axis_b_g : (N, 3) ``D_G_B a_B`` per sample;
     est_a, est_b : the two :class:`analysis.core.axis.pca.AxisEstimate`; agreement : median
-    ``(D_A_B a_B) . a_A`` after alignment.
+    ``(D_A_B a_B) . a_A`` after alignment; frame : the frame whose axis sign the other follows
+    ("A" or "B"), whose explained-variance ratio is :attr:`quality`.
     """
 
     axis_a: np.ndarray
@@ -339,6 +351,12 @@ class PcaAxes:
     est_a: AxisEstimate
     est_b: AxisEstimate
     agreement: float
+    frame: str = "B"
+
+    @property
+    def quality(self) -> float:
+        """PC1 explained-variance ratio in :attr:`frame`."""
+        return self.est_b.quality if self.frame == "B" else self.est_a.quality
 
 
 def pca_axes(
@@ -348,19 +366,20 @@ def pca_axes(
     w_b: np.ndarray,
     frame: str,
     *,
-    min_samples: int = MIN_SAMPLES,
-    min_rms_speed_rad_s: float = MIN_RMS_SPEED_RAD_S,
-    min_quality: float = MIN_QUALITY,
+    thresholds: PcaThresholds = PcaThresholds(),
 ) -> PcaAxes:
     """Eq. 1 in A and B, the PCA axis in each, the other frame's axis aligned to ``frame``'s.
 
     Since ``w_rel^A = D_A_B w_rel^B`` sample by sample the two PCAs are the same estimate in A
     and in B ("equivalent", section 2); their arbitrary signs are made consistent by
     :func:`analysis.core.axis.pca.align_sign_from_dots`. ``d_g_*`` (N, 3, 3) sensor -> G, ``w_*``
-    (N, 3) body-frame rad/s. Raises :class:`analysis.errors.AxisError` (no axis).
+    (N, 3) body-frame rad/s. Raises :class:`analysis.errors.AxisError` (no axis, by
+    ``thresholds``).
     """
     kw = dict(
-        min_samples=min_samples, min_rms_speed_rad_s=min_rms_speed_rad_s, min_quality=min_quality
+        min_samples=thresholds.min_samples,
+        min_rms_speed_rad_s=thresholds.min_rms_speed_rad_s,
+        min_quality=thresholds.min_quality,
     )
     # eq. 1 once in G, then in A and B (w_rel^X = D_G_X^T (D_G_B w_B - D_G_A w_A))
     w_rel_g = mv(d_g_b, w_b) - mv(d_g_a, w_a)
@@ -377,4 +396,4 @@ def pca_axes(
         axis_b, agreement = align_sign_from_dots(est_b.axis, dots)
         if axis_b @ est_b.axis < 0:
             axis_b_g = -axis_b_g
-    return PcaAxes(axis_a, axis_b, axis_b_g, est_a, est_b, agreement)
+    return PcaAxes(axis_a, axis_b, axis_b_g, est_a, est_b, agreement, frame)

@@ -44,6 +44,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from analysis.core.kinematics.segments import PairedSegments
 from analysis.core.kinematics.vertical import G_M_S2, MIN_QUIET_UPRIGHT_S
 from analysis.core.motion.features import (
     CODE,
@@ -153,30 +154,24 @@ class MotionTimeline:
 
 
 def motion_inputs_from_orientations(
-    d_g_a: np.ndarray,
-    d_g_b: np.ndarray,
-    gyro_a_rad_s: np.ndarray,
-    gyro_b_rad_s: np.ndarray,
-    axis_a: np.ndarray,
-    axis_b: np.ndarray,
-    theta_deg: np.ndarray,
-    *,
-    up_g=(0.0, 0.0, 1.0),
-    acc_a_m_s2: np.ndarray | None = None,
-    acc_b_m_s2: np.ndarray | None = None,
-    u_a: np.ndarray | None = None,
-    u_b: np.ndarray | None = None,
+    segments: PairedSegments, axis_a: np.ndarray, axis_b: np.ndarray, theta_deg: np.ndarray
 ) -> MotionInputs:
-    """:class:`MotionInputs` from the two orientations (sensor -> G, (N, 3, 3)): the vertical
-    ``up_g`` of G seen in each sensor frame, ``D^T up_g`` (the marker path's lab vertical
+    """:class:`MotionInputs` from the two orientations of ``segments`` (sensor -> G, (N, 3, 3);
+    :class:`analysis.core.kinematics.segments.PairedSegments`, with its gyroscopes, specific
+    forces and geometry): the vertical ``segments.up_g`` of G seen in each sensor frame,
+    ``D^T up_g`` (the marker path's lab vertical
     through the triad orientation, :func:`analysis.core.datum.resolve.vertical_from_orientations`;
     the IMU path's Earth Z through the onboard or estimated orientation, section 3.3)."""
+    up_g, geometry = segments.up_g, segments.geometry
+    acc_a_m_s2, acc_b_m_s2 = segments.acc_thigh_m_s2, segments.acc_shank_m_s2
+    u_a = None if geometry is None else geometry.u_a
+    u_b = None if geometry is None else geometry.u_b
     up = np.asarray(up_g, float) / np.linalg.norm(up_g)
     return MotionInputs(
-        gyro_a_rad_s=np.asarray(gyro_a_rad_s, float),
-        gyro_b_rad_s=np.asarray(gyro_b_rad_s, float),
-        up_a=np.einsum("kji,j->ki", np.asarray(d_g_a, float), up),
-        up_b=np.einsum("kji,j->ki", np.asarray(d_g_b, float), up),
+        gyro_a_rad_s=np.asarray(segments.gyro_thigh_rad_s, float),
+        gyro_b_rad_s=np.asarray(segments.gyro_shank_rad_s, float),
+        up_a=np.einsum("kji,j->ki", np.asarray(segments.d_g_a, float), up),
+        up_b=np.einsum("kji,j->ki", np.asarray(segments.d_g_b, float), up),
         axis_a=np.asarray(axis_a, float),
         axis_b=np.asarray(axis_b, float),
         theta_deg=np.asarray(theta_deg, float),

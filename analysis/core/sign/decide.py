@@ -31,6 +31,7 @@ import numpy as np
 
 from analysis.core.kinematics.geometry import SegmentGeometry
 from analysis.core.kinematics.rotations import wrap_deg
+from analysis.core.kinematics.segments import PairedSegments
 from analysis.core.kinematics.vertical import legs_vertical
 from analysis.core.motion.classify import MotionTimeline
 from analysis.core.motion.features import MIN_SWING_PEAK_RAD_S, MIN_SWING_SKEW, SWING_LOWPASS_HZ
@@ -57,6 +58,7 @@ from analysis.core.sign.rules import (
 )
 
 __all__ = [
+    "SignThresholds",
     "SignDecision",
     "SignEvidence",
     "SignOutcome",
@@ -310,34 +312,42 @@ def _progression_evidence(axis_b_g, d_g_a, d_g_b, geometry, up_g, timeline) -> S
     return SignEvidence(p.rule, p.vote, p.decisive, p.margin, p.unit, p.detail + extra)
 
 
+@dataclass(frozen=True)
+class SignThresholds:
+    """The straight-leg rule's thresholds (:func:`analysis.core.sign.rules.
+    straight_leg_bound_evidence`): ``max_sensor_bias_deg`` the placement bound of the
+    straight-leg reference bias (the geometry estimator's :data:`GEOMETRY_ERROR_DEG` is added),
+    ``min_sign_margin_deg`` the margin below which it is not decisive (docs/sign-rule.md)."""
+
+    max_sensor_bias_deg: float = MAX_SENSOR_BIAS_DEG
+    min_sign_margin_deg: float = MIN_SIGN_MARGIN_DEG
+
+
 def collect_sign_evidence(
+    segments: PairedSegments,
     theta_deg: np.ndarray,
+    theta0_deg: float,
     axis_b: np.ndarray,
     axis_b_g: np.ndarray,
-    w_b: np.ndarray,
-    d_g_a: np.ndarray,
-    d_g_b: np.ndarray,
-    theta0_deg: float,
-    geometry: SegmentGeometry | None,
-    rate_hz: float | None,
     timeline: MotionTimeline | None,
     *,
-    max_sensor_bias_deg: float = MAX_SENSOR_BIAS_DEG,
-    min_sign_margin_deg: float = MIN_SIGN_MARGIN_DEG,
-    up_g=(0.0, 0.0, 1.0),
+    thresholds: SignThresholds = SignThresholds(),
 ) -> list[SignEvidence]:
     """Every sign rule's verdict on the PCA-signed angle, in precedence order (:data:`PRECEDENCE`),
     each on the windows of ``timeline`` it is valid for (module docstring).
 
-    The gait rules and the task rules need ``rate_hz`` and the motion ``timeline``
+    ``segments`` (:class:`analysis.core.kinematics.segments.PairedSegments`): the gait rules
+    and the task rules need its ``rate_hz`` and the motion ``timeline``
     (:func:`analysis.core.motion.classify.classify_motion` of the same samples); progression needs the
     knee-centre path of a marker ``geometry``; the straight-leg bound needs ``geometry`` (its
-    bias bound is ``max_sensor_bias_deg`` plus :data:`GEOMETRY_ERROR_DEG`). Rules whose inputs
-    are missing are left out. Angles in degrees; ``axis_b`` (3,) the PCA axis in B and
-    ``axis_b_g`` (N, 3) it in G per sample (``D_G_B a_B``); ``w_b`` the shank gyroscope (N, 3)
-    rad/s; the vertical of G for the progression rule is ``up_g`` unless the legs overrule it
-    (:func:`analysis.core.kinematics.vertical.legs_vertical`).
+    bias bound is ``thresholds.max_sensor_bias_deg`` plus :data:`GEOMETRY_ERROR_DEG`). Rules
+    whose inputs are missing are left out. Angles in degrees; ``axis_b`` (3,) the PCA axis in B
+    and ``axis_b_g`` (N, 3) it in G per sample (``D_G_B a_B``); the gait rules read the shank
+    gyroscope; the vertical of G for the progression rule is ``segments.up_g`` unless the legs
+    overrule it (:func:`analysis.core.kinematics.vertical.legs_vertical`).
     """
+    geometry, rate_hz, up_g = segments.geometry, segments.rate_hz, segments.up_g
+    w_b, d_g_a, d_g_b = segments.gyro_shank_rad_s, segments.d_g_a, segments.d_g_b
     n = theta_deg.shape[0]
     gait, tasks = [], []
     if rate_hz is not None and timeline is not None:
@@ -356,10 +366,13 @@ def collect_sign_evidence(
         ev.append(_progression_evidence(axis_b_g, d_g_a, d_g_b, geometry, up_g, timeline))
     ev += gait[1:] + tasks
     if geometry is not None:
-        bias = max_sensor_bias_deg + GEOMETRY_ERROR_DEG
+        bias = thresholds.max_sensor_bias_deg + GEOMETRY_ERROR_DEG
         ev.append(
             straight_leg_bound_evidence(
-                theta_deg, theta0_deg, max_bias_deg=bias, min_margin_deg=min_sign_margin_deg
+                theta_deg,
+                theta0_deg,
+                max_bias_deg=bias,
+                min_margin_deg=thresholds.min_sign_margin_deg,
             )
         )
     return ev
@@ -460,20 +473,14 @@ class SignOutcome:
 
 
 def flexion_sign(
+    segments: PairedSegments,
     theta_deg: np.ndarray,
+    theta0_deg: float,
     axis_b: np.ndarray,
     axis_b_g: np.ndarray,
-    w_b: np.ndarray,
-    d_g_a: np.ndarray,
-    d_g_b: np.ndarray,
-    theta0_deg: float,
-    geometry: SegmentGeometry | None,
-    rate_hz: float | None,
     timeline: MotionTimeline | None = None,
     *,
-    max_sensor_bias_deg: float = MAX_SENSOR_BIAS_DEG,
-    min_sign_margin_deg: float = MIN_SIGN_MARGIN_DEG,
-    up_g=(0.0, 0.0, 1.0),
+    thresholds: SignThresholds = SignThresholds(),
 ) -> SignOutcome:
     """The whole sign decision (module docstring; docs/sign-rule.md): every rule's evidence on
     the windows of its motion (:func:`collect_sign_evidence`), the straight-leg median fallback
@@ -481,12 +488,10 @@ def flexion_sign(
     Inputs as in :func:`collect_sign_evidence`; ``theta_deg`` the PCA-signed eq.-3 angle and
     ``theta0_deg`` its straight-leg angle (NaN without geometry)."""
     evidence = collect_sign_evidence(
-        theta_deg, axis_b, axis_b_g, w_b, d_g_a, d_g_b, theta0_deg, geometry, rate_hz, timeline,
-        max_sensor_bias_deg=max_sensor_bias_deg, min_sign_margin_deg=min_sign_margin_deg,
-        up_g=up_g,
-    )  # fmt: skip
-    fallback = decide_flexion_sign(theta_deg, theta0_deg, min_sign_margin_deg)
-    factor, rule, confident, warnings, deciding = decide_sign(evidence, fallback, geometry)
+        segments, theta_deg, theta0_deg, axis_b, axis_b_g, timeline, thresholds=thresholds
+    )
+    fallback = decide_flexion_sign(theta_deg, theta0_deg, thresholds.min_sign_margin_deg)
+    factor, rule, confident, warnings, deciding = decide_sign(evidence, fallback, segments.geometry)
     return SignOutcome(
         int(factor), rule, bool(confident), tuple(warnings), deciding, tuple(evidence), fallback
     )

@@ -111,11 +111,16 @@ def synthetic_gait_online(
     (:func:`analysis.cohort.hinge.hinge_trial`, 100 Hz, 0.5 deg/s gyroscope noise)."""
     from analysis.cohort.hinge import hinge_trial
     from analysis.core.flexion import knee_flexion
+    from analysis.core.kinematics.segments import PairedSegments
 
     h = hinge_trial(
         seed=seed, duration_s=duration_s, rate_hz=100.0, gyro_noise_rad_s=np.deg2rad(0.5)
     )
-    res = knee_flexion(h.q_thigh_wxyz, h.q_shank_wxyz, h.gyro_thigh_rad_s, h.gyro_shank_rad_s)
+    res = knee_flexion(
+        PairedSegments.from_quaternions(
+            h.q_thigh_wxyz, h.q_shank_wxyz, h.gyro_thigh_rad_s, h.gyro_shank_rad_s
+        )
+    )
     out = online_compare(
         h.q_thigh_wxyz, h.q_shank_wxyz, h.gyro_thigh_rad_s, h.gyro_shank_rad_s, h.t_s, 100.0,
         res.flexion_deg, res.axis_B, tau_s,

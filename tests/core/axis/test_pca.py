@@ -32,6 +32,7 @@ from analysis.core.kinematics.geometry import (
 )
 from analysis.core.kinematics.metrics import rmse
 from analysis.core.kinematics.rotations import matrix_to_quat_wxyz, quat_wxyz_to_matrix
+from analysis.core.kinematics.segments import PairedSegments
 from analysis.core.sensors.simimu import simulated_imu
 from analysis.core.sign.decide import decide_flexion_sign
 from analysis.errors import AxisError
@@ -51,7 +52,11 @@ def _geom(h):
 # ------------------------------------------------------------------------------------ exactness
 def test_exact_hinge_sub_centidegree_and_positive_sign():
     h = make_hinge("gait", seed=1)
-    res = knee_flexion(h["q_a"], h["q_b"], h["gyro_a"], h["gyro_b"], geometry=_geom(h))
+    res = knee_flexion(
+        PairedSegments.from_quaternions(
+            h["q_a"], h["q_b"], h["gyro_a"], h["gyro_b"], geometry=_geom(h)
+        )
+    )
     assert res.flexion_deg.shape == h["t"].shape
     assert _err_after_offset(res.flexion_deg, h["theta_deg"]) < 0.01
     # walking: the progression rule decides (no rate_hz: the gait rules are left out); the
@@ -67,7 +72,12 @@ def test_exact_hinge_sub_centidegree_and_positive_sign():
     assert res.quality > 0.999999
     assert res.n_used == h["t"].size
     # frame A formulation gives the same angle (section 2, "equivalent")
-    res_a = knee_flexion(h["q_a"], h["q_b"], h["gyro_a"], h["gyro_b"], frame="A", geometry=_geom(h))
+    res_a = knee_flexion(
+        PairedSegments.from_quaternions(
+            h["q_a"], h["q_b"], h["gyro_a"], h["gyro_b"], geometry=_geom(h)
+        ),
+        frame="A",
+    )
     np.testing.assert_allclose(res_a.flexion_deg, res.flexion_deg, atol=1e-6)
 
 
@@ -75,7 +85,11 @@ def test_exact_hinge_sub_centidegree_and_positive_sign():
 @given(seed=st.integers(0, 10_000))
 def test_invariance_to_random_mounting(seed):
     h = make_hinge("gait", seed=seed, duration_s=6.0)
-    res = knee_flexion(h["q_a"], h["q_b"], h["gyro_a"], h["gyro_b"], geometry=_geom(h))
+    res = knee_flexion(
+        PairedSegments.from_quaternions(
+            h["q_a"], h["q_b"], h["gyro_a"], h["gyro_b"], geometry=_geom(h)
+        )
+    )
     assert _err_after_offset(res.flexion_deg, h["theta_deg"]) < 0.01
     assert np.corrcoef(res.flexion_deg, h["theta_deg"])[0, 1] > 0.999
 
@@ -102,7 +116,11 @@ def test_independent_pcs_disagree_and_alignment_fixes_it():
         # z-x-y first angle is 180 deg - theta: the waveform is mirrored and the datum corrupted
         gap = ((naive + good) + 180) % 360 - 180
         np.testing.assert_allclose(np.abs(gap), 180, atol=1e-6)
-        res = knee_flexion(h["q_a"], h["q_b"], h["gyro_a"], h["gyro_b"], geometry=_geom(h))
+        res = knee_flexion(
+            PairedSegments.from_quaternions(
+                h["q_a"], h["q_b"], h["gyro_a"], h["gyro_b"], geometry=_geom(h)
+            )
+        )
         assert _err_after_offset(res.flexion_deg, h["theta_deg"]) < 0.01
     assert found >= 3  # the situation is common, not hypothetical
 
@@ -133,7 +151,11 @@ def test_sign_ambiguity_flipping_both_axes_negates_and_rule_restores():
         for fr, true in (("A", g["axis_a_true"]), ("B", g["axis_b_true"])):
             w = relative_angular_velocity(g["d_g_a"], g["d_g_b"], g["gyro_a"], g["gyro_b"], fr)
             raw_signs[fr].add(int(np.sign(estimate_axis(w).axis @ true)))
-        res = knee_flexion(g["q_a"], g["q_b"], g["gyro_a"], g["gyro_b"], geometry=_geom(g))
+        res = knee_flexion(
+            PairedSegments.from_quaternions(
+                g["q_a"], g["q_b"], g["gyro_a"], g["gyro_b"], geometry=_geom(g)
+            )
+        )
         assert _err_after_offset(res.flexion_deg, g["theta_deg"]) < 0.01
         np.testing.assert_allclose(res.axis_A, g["axis_a_true"], atol=1e-6)
         np.testing.assert_allclose(res.axis_B, g["axis_b_true"], atol=1e-6)
@@ -151,7 +173,7 @@ def test_bounded_error_under_noise():
     pert = lambda: Rotation.from_rotvec(np.deg2rad(rng.normal(0, 0.5, (n, 3)))).as_matrix()  # noqa: E731
     q_a = matrix_to_quat_wxyz(h["d_g_a"] @ pert())
     q_b = matrix_to_quat_wxyz(h["d_g_b"] @ pert())
-    res = knee_flexion(q_a, q_b, gyro_a, gyro_b, geometry=_geom(h))
+    res = knee_flexion(PairedSegments.from_quaternions(q_a, q_b, gyro_a, gyro_b, geometry=_geom(h)))
     r = rmse(h["theta_deg"], res.flexion_deg)
     assert r.zero_mean < 2.0
     assert res.quality > 0.95
@@ -165,7 +187,9 @@ def test_nan_frames_give_nan_not_dropped():
     q_a[100:110] = np.nan
     gyro_b = h["gyro_b"].copy()
     gyro_b[300] = np.nan
-    res = knee_flexion(q_a, h["q_b"], h["gyro_a"], gyro_b, geometry=_geom(h))
+    res = knee_flexion(
+        PairedSegments.from_quaternions(q_a, h["q_b"], h["gyro_a"], gyro_b, geometry=_geom(h))
+    )
     assert res.flexion_deg.shape == (h["t"].size,)
     assert np.isnan(res.flexion_deg[100:110]).all()
     assert np.isfinite(res.flexion_deg[300])  # orientation known; only that gyro sample lost
@@ -201,7 +225,11 @@ def test_knee_axis_parallel_to_imu_x_is_handled():
     mount_b = m @ Rotation.from_euler("x", 40, degrees=True).as_matrix()
     h = make_hinge("gait", seed=11, mount_a=m, mount_b=mount_b)
     np.testing.assert_allclose(np.abs(h["axis_a_true"]), [1, 0, 0], atol=1e-12)
-    res = knee_flexion(h["q_a"], h["q_b"], h["gyro_a"], h["gyro_b"], geometry=_geom(h))
+    res = knee_flexion(
+        PairedSegments.from_quaternions(
+            h["q_a"], h["q_b"], h["gyro_a"], h["gyro_b"], geometry=_geom(h)
+        )
+    )
     assert res.helper_A == "y" and res.helper_B == "y"
     assert np.all(np.isfinite(res.flexion_deg))
     assert _err_after_offset(res.flexion_deg, h["theta_deg"]) < 0.01
@@ -231,9 +259,15 @@ def test_knee_flexion_axis_error_when_still():
     q = np.tile(h["q_a"][:1], (n, 1))
     rng = np.random.default_rng(1)
     with pytest.raises(AxisError, match="no motion"):
-        knee_flexion(q, q, rng.normal(0, 0.01, (n, 3)), rng.normal(0, 0.01, (n, 3)))
+        knee_flexion(
+            PairedSegments.from_quaternions(
+                q, q, rng.normal(0, 0.01, (n, 3)), rng.normal(0, 0.01, (n, 3))
+            )
+        )
     with pytest.raises(AxisError, match="too few"):
-        knee_flexion(np.full((n, 4), np.nan), q, h["gyro_a"], h["gyro_b"])
+        knee_flexion(
+            PairedSegments.from_quaternions(np.full((n, 4), np.nan), q, h["gyro_a"], h["gyro_b"])
+        )
 
 
 def test_centering_option_and_uncentred_default():
@@ -265,7 +299,9 @@ def test_sign_rule_on_activities(kind, source):
                 h["rate_hz"],
             )
         res = knee_flexion(
-            h["q_a"], h["q_b"], h["gyro_a"], h["gyro_b"], geometry=geom, rate_hz=h["rate_hz"]
+            PairedSegments.from_quaternions(
+                h["q_a"], h["q_b"], h["gyro_a"], h["gyro_b"], geometry=geom, rate_hz=h["rate_hz"]
+            )
         )
         assert np.corrcoef(res.flexion_deg, h["theta_deg"])[0, 1] > 0.999, (kind, source, seed)
         # markers: the knee centre walks (progression); accelerometers: only gait has a rule
@@ -319,7 +355,9 @@ def test_sign_uncertain_is_flagged():
     dec = decide_flexion_sign(th, 0.0)
     assert dec.margin_deg < 5 and not dec.confident and dec.statistic == "median"
     h = make_hinge("gait", seed=6)
-    res = knee_flexion(h["q_a"], h["q_b"], h["gyro_a"], h["gyro_b"])
+    res = knee_flexion(
+        PairedSegments.from_quaternions(h["q_a"], h["q_b"], h["gyro_a"], h["gyro_b"])
+    )
     assert res.sign_rule == "none" and not res.sign_confident
     assert any("sign not determined" in w for w in res.warnings)
 
@@ -349,7 +387,11 @@ def test_marker_triads_through_simulated_imu():
     sa = simulated_imu(pa[:, 0] * 1000, pa[:, 1] * 1000, pa[:, 2] * 1000, 100.0)
     sb = simulated_imu(pb[:, 0] * 1000, pb[:, 1] * 1000, pb[:, 2] * 1000, 100.0)
     geom = geometry_from_poses(sa.d_lab_s, sa.origin, sb.d_lab_s, sb.origin)
-    res = knee_flexion(sa.quat_wxyz, sb.quat_wxyz, sa.gyro_rad_s, sb.gyro_rad_s, geometry=geom)
+    res = knee_flexion(
+        PairedSegments.from_quaternions(
+            sa.quat_wxyz, sb.quat_wxyz, sa.gyro_rad_s, sb.gyro_rad_s, geometry=geom
+        )
+    )
     # the discrete angular velocity changes the PCA axis only at second order
     assert _err_after_offset(res.flexion_deg, h["theta_deg"]) < 0.05
     assert res.sign_confident
@@ -388,7 +430,9 @@ def test_median_rule_flaw_progression_fixes_and_no_decisive_rule_is_flagged():
     # axis points to the subject's left while walking forward) decides correctly
     h = make_hinge("gait", seed=12, r_a=(0.03, -0.05, -0.20), r_b=(0.03, -0.04, -0.15))
     geom = _geom(h)
-    res = knee_flexion(h["q_a"], h["q_b"], h["gyro_a"], h["gyro_b"], geometry=geom)
+    res = knee_flexion(
+        PairedSegments.from_quaternions(h["q_a"], h["q_b"], h["gyro_a"], h["gyro_b"], geometry=geom)
+    )
     assert np.corrcoef(res.flexion_deg, h["theta_deg"])[0, 1] > 0.999
     assert res.sign_rule == "progression:marker-functional-centre" and res.sign_confident
     assert decide_flexion_sign(res.flexion_deg, res.straight_leg_deg).sign == -1  # the flaw
@@ -396,7 +440,9 @@ def test_median_rule_flaw_progression_fixes_and_no_decisive_rule_is_flagged():
     # without the knee-centre path (IMU-like) and with this unphysiological thigh motion (no
     # gait swing signature) nothing is decisive: the median fallback is used and flagged
     bare = SegmentGeometry(geom.u_a, geom.u_b, geom.source, geom.residual_rms, geom.n_used)
-    res = knee_flexion(h["q_a"], h["q_b"], h["gyro_a"], h["gyro_b"], geometry=bare)
+    res = knee_flexion(
+        PairedSegments.from_quaternions(h["q_a"], h["q_b"], h["gyro_a"], h["gyro_b"], geometry=bare)
+    )
     assert res.sign_rule == "straight-leg-median:marker-functional-centre"
     assert not res.sign_confident
     assert any("sign uncertain" in w and "no decisive rule" in w for w in res.warnings)
@@ -404,7 +450,11 @@ def test_median_rule_flaw_progression_fixes_and_no_decisive_rule_is_flagged():
     # squatting), progression decides; the straight-leg bound (placement 60 + geometry error
     # 25 deg) cannot exclude either sign of a 100 deg excursion biased by 20 deg, and abstains
     h = make_hinge("squat", seed=12, r_a=(0.03, -0.05, -0.20), r_b=(0.03, -0.04, -0.15))
-    res = knee_flexion(h["q_a"], h["q_b"], h["gyro_a"], h["gyro_b"], geometry=_geom(h))
+    res = knee_flexion(
+        PairedSegments.from_quaternions(
+            h["q_a"], h["q_b"], h["gyro_a"], h["gyro_b"], geometry=_geom(h)
+        )
+    )
     assert res.sign_confident
     assert res.sign_rule == "progression:marker-functional-centre"
     assert not next(e for e in res.sign_evidence if e.rule == "straight-leg").decisive
@@ -426,7 +476,9 @@ def test_sign_rule_accelerometers_with_sensor_noise(kind):
     db = h["d_g_b"] @ Rotation.from_rotvec(np.deg2rad(rng.normal(0, 1, (n, 3)))).as_matrix()
     geom = geometry_from_accelerometers(da, ga, aa, db, gb, ab, 128.0)
     res = knee_flexion(
-        matrix_to_quat_wxyz(da), matrix_to_quat_wxyz(db), ga, gb, geometry=geom, rate_hz=128.0
+        PairedSegments.from_quaternions(
+            matrix_to_quat_wxyz(da), matrix_to_quat_wxyz(db), ga, gb, geometry=geom, rate_hz=128.0
+        )
     )
     assert np.corrcoef(res.flexion_deg, h["theta_deg"])[0, 1] > 0.99
     # gait: the swing-flexion rule decides; the other activities of this hinge have no gait:
@@ -484,15 +536,15 @@ def test_fast_paths_match_reference_formulas():
     ref, d_ref, d_a, d_b, s1, s2 = _reference_pipeline(q_a, q_b, w_a, w_b)
     np.testing.assert_allclose(quat_wxyz_to_matrix(q_a), d_a, atol=1e-15)
     np.testing.assert_allclose(relative_segment_orientation(d_a, d_b, s1, s2), d_ref, atol=1e-14)
-    res = knee_flexion(q_a, q_b, w_a, w_b)
+    res = knee_flexion(PairedSegments.from_quaternions(q_a, q_b, w_a, w_b))
     sign = np.sign(np.nansum(res.flexion_deg * ref))
     assert np.nanmax(np.abs(res.flexion_deg - sign * ref)) < 1e-9  # deg
     assert np.array_equal(np.isnan(res.flexion_deg), np.isnan(ref))
     # precomputed matrices give the same result
-    res2 = knee_flexion(q_a, q_b, w_a, w_b, d_g_a=d_a, d_g_b=d_b)
+    res2 = knee_flexion(PairedSegments.from_quaternions(q_a, q_b, w_a, w_b, d_g_a=d_a, d_g_b=d_b))
     np.testing.assert_array_equal(res2.flexion_deg, res.flexion_deg)
     with pytest.raises(ValueError, match="d_g_a"):
-        knee_flexion(q_a, q_b, w_a, w_b, d_g_a=d_a[:10], d_g_b=d_b)
+        knee_flexion(PairedSegments.from_quaternions(q_a, q_b, w_a, w_b, d_g_a=d_a[:10], d_g_b=d_b))
     # the normal-equation knee centre equals the truncated SVD of the stacked 3N x 6 system
     from analysis.core.kinematics.geometry import _truncated_lstsq
 

@@ -22,6 +22,7 @@ from analysis.core.datum import resolve as D
 from analysis.core.kinematics import vertical as V
 from analysis.core.kinematics.geometry import SegmentGeometry
 from analysis.core.kinematics.rotations import body_angular_velocity, wrap_deg
+from analysis.core.kinematics.segments import PairedSegments
 from analysis.core.motion.classify import classify_motion, motion_inputs_from_orientations
 from analysis.errors import InputError
 from analysis.layout import ROOT
@@ -69,10 +70,9 @@ class Leg:
         """The motion classes of this leg (analysis.core.motion.classify), as knee_flexion computes them."""
         up = self.lab.apply([0.0, 0.0, 1.0])
         ua, ub = (self.u_a, self.u_b) if geometry else (None, None)
-        inputs = motion_inputs_from_orientations(
-            self.d_a, self.d_b, self.gyro_a, self.gyro_b, self.axis_a, self.axis_b, self.theta,
-            up_g=up, u_a=ua, u_b=ub,
-        )  # fmt: skip
+        geo = SegmentGeometry(ua, ub, "", np.nan, 0) if geometry else None
+        seg = PairedSegments(self.d_a, self.d_b, self.gyro_a, self.gyro_b, geometry=geo, up_g=up)
+        inputs = motion_inputs_from_orientations(seg, self.axis_a, self.axis_b, self.theta)
         return classify_motion(inputs, RATE)
 
     def auto(self, geometry=True):

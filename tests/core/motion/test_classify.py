@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 from analysis.core.kinematics.filtering import filter_markers
+from analysis.core.kinematics.segments import PairedSegments
 from analysis.core.motion import classify as M
 from analysis.layout import ROOT
 from tests.synthetic import MOTIONS, PATHS, WALK_STRIDE_HZ, estimate_path, make_motion
@@ -250,10 +251,10 @@ def test_real_marker_walks_are_walking(name, thigh, shank):
     est = flexion_from_triads(tri(thigh), tri(shank), md.rate_hz, MethodOptions(datum="paper"))
     a, b, r = est.thigh, est.shank, est.result
     up, _ = legs_vertical(a.d_lab_s, b.d_lab_s, est.geometry.u_a, est.geometry.u_b)
-    inputs = M.motion_inputs_from_orientations(
-        a.d_lab_s, b.d_lab_s, a.gyro_rad_s, b.gyro_rad_s, r.axis_A, r.axis_B, r.flexion_deg,
-        up_g=up, u_a=est.geometry.u_a, u_b=est.geometry.u_b,
-    )  # fmt: skip
+    seg = PairedSegments(
+        a.d_lab_s, b.d_lab_s, a.gyro_rad_s, b.gyro_rad_s, geometry=est.geometry, up_g=up
+    )
+    inputs = M.motion_inputs_from_orientations(seg, r.axis_A, r.axis_B, r.flexion_deg)
     tl = M.classify_motion(inputs, md.rate_hz)
     ok = np.isfinite(r.flexion_deg)
     share = float(np.mean(tl.codes[ok] == M.LABELS.index("walking")))

@@ -30,6 +30,7 @@ from analysis.core.kinematics.geometry import (
     geometry_from_poses,
 )
 from analysis.core.kinematics.rotations import matrix_to_quat_wxyz
+from analysis.core.kinematics.segments import PairedSegments
 from analysis.core.sign.decide import (
     GEOMETRY_ERROR_DEG,
     MAX_SENSOR_BIAS_DEG,
@@ -68,12 +69,14 @@ def _run(h, path, *, noise=False, bias_rad_s=0.0, geometry=None):
     else:
         geom = geometry_from_accelerometers(d_a, g_a, acc_a, d_b, g_b, acc_b, h["rate_hz"])
     return knee_flexion(
-        matrix_to_quat_wxyz(d_a),
-        matrix_to_quat_wxyz(d_b),
-        g_a,
-        g_b,
-        geometry=geom,
-        rate_hz=h["rate_hz"],
+        PairedSegments.from_quaternions(
+            matrix_to_quat_wxyz(d_a),
+            matrix_to_quat_wxyz(d_b),
+            g_a,
+            g_b,
+            geometry=geom,
+            rate_hz=h["rate_hz"],
+        )
     )
 
 
