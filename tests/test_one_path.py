@@ -6,7 +6,10 @@ tool's, fed with the same samples, must agree to 1e-9 degrees:
 * markers: the ingested (already filtered) triads go through ``angle.angle_from_marker_data``
   with ``lowpass_hz=0`` and through ``stages.pca.estimate_simimu``;
 * IMUs: the ingested IMU samples are written to an Opal HDF5 file and read back by the CLI's
-  own ``main`` (a real file round trip), against ``stages.pca.estimate_imu``.
+  own ``main`` (a real file round trip), against ``stages.pca.estimate_imu``;
+* every axis estimator (``pca``, ``seel``, ``olsson``): the CLI's ``--axis`` against the stage
+  that publishes it (``stages.seel.seel_trial``, the simSeel column) or the methods stage's call
+  (``flexion_from_triads`` / ``flexion_from_imus`` with ``MethodOptions(axis=...)``).
 """
 
 from __future__ import annotations
@@ -18,14 +21,17 @@ import pytest
 from analysis.angle import angle_from_marker_data
 from analysis.cli import main
 from analysis.cohort import generate as gen
-from analysis.core.options import MethodOptions
+from analysis.core.estimate import flexion_from_imus, flexion_from_triads
+from analysis.core.options import AXES, MethodOptions
 from analysis.ingest.trial import ingest_subject
 from analysis.io._common import MarkerData
 from analysis.io.opal import write_opal
 from analysis.layout import PARAMS_DIR, ROOT
 from analysis.params import load_subject_params
+from analysis.stages.common import triad_points
 from analysis.stages.ingest import ingest_options
-from analysis.stages.pca import estimate_imu, estimate_simimu
+from analysis.stages.pca import estimate_imu, estimate_simimu, imu_series
+from analysis.stages.seel import seel_trial
 
 SUBJECT, TRIAL = "Y3", 7
 
@@ -68,10 +74,43 @@ def test_marker_path_is_one_function(trial):
     assert np.max(np.abs(res.flexion_deg[ok] - stage.with_datum("auto")[ok])) < 1e-9
 
 
-def test_imu_path_is_one_function_through_a_file(trial, tmp_path):
+def _stage_triads(tr, sp, axis):
+    """What the stages compute with ``axis`` on the trial's triads (the paper's datum)."""
+    if axis == "pca":
+        return estimate_simimu(tr, sp).result, None
+    if axis == "seel":
+        est = seel_trial(tr, sp)
+    else:
+        opts = MethodOptions(frame=sp["frame"], axis=axis, datum="paper")
+        thigh, shank = triad_points(tr, sp["thigh_triad"]), triad_points(tr, sp["shank_triad"])
+        est = flexion_from_triads(thigh, shank, tr.marker_rate_hz, opts)
+    return est.result, est.axis_quality
+
+
+@pytest.mark.parametrize("axis", AXES)
+def test_every_axis_estimator_is_one_path_markers(trial, axis):
     tr, sp, _ = trial
-    stage = estimate_imu(tr, sp)
-    assert stage.result is not None, stage.error
+    stage, quality = _stage_triads(tr, sp, axis)
+    md = MarkerData(labels=list(tr.labels), points_mm=tr.markers_mm, rate_hz=tr.marker_rate_hz)
+    opts = MethodOptions(frame=sp["frame"], axis=axis, datum="paper")
+    _, res, _ = angle_from_marker_data(
+        md, sp["thigh_triad"], sp["shank_triad"], opts, lowpass_hz=0.0
+    )
+    ok = np.isfinite(stage.flexion_deg)
+    assert ok.sum() > 500
+    assert np.array_equal(ok, np.isfinite(res.flexion_deg))
+    assert np.max(np.abs(res.flexion_deg[ok] - stage.flexion_deg[ok])) < 1e-9
+    np.testing.assert_allclose(res.axis_B, stage.axis_B, atol=1e-12)
+    if axis != "pca":
+        # the estimator's own axis, not the PCA's: a different axis, its own quality figure
+        pca = estimate_simimu(tr, sp).result
+        assert quality["name"] == {"seel": "rms_residual", "olsson": "axis_sd"}[axis]
+        assert 0.0 < quality["pca_axis_angle_deg"]["B"] < 25.0
+        assert np.degrees(np.arccos(min(1.0, abs(float(res.axis_B @ pca.axis_B))))) > 1e-6
+        assert res.sign_rule == pca.sign_rule  # the PCA of the same samples decided the sign
+
+
+def _opal_file(tr, sp, tmp_path):
     t0_us = 1_700_000_000_000_000
     recs = {}
     for seg, label in (("thigh", sp["imu_thigh_label"]), ("shank", sp["imu_shank_label"])):
@@ -87,7 +126,28 @@ def test_imu_path_is_one_function_through_a_file(trial, tmp_path):
             "mag_ut": d["mag_ut"],
             "rate_hz": 128.0,
         }
-    f = write_opal(tmp_path / "trial_opal.h5", recs)
+    return write_opal(tmp_path / "trial_opal.h5", recs)
+
+
+@pytest.mark.parametrize("axis", ["seel", "olsson"])
+def test_every_axis_estimator_is_one_path_imus(trial, tmp_path, axis):
+    from analysis.angle import angle_from_imu
+
+    tr, sp, _ = trial
+    f = _opal_file(tr, sp, tmp_path)
+    opts = MethodOptions(frame=sp["frame"], axis=axis, datum="paper")
+    stage = flexion_from_imus(imu_series(tr, "thigh"), imu_series(tr, "shank"), opts)
+    _, res, _ = angle_from_imu(f, sp["imu_thigh_label"], sp["imu_shank_label"], opts)
+    assert res.flexion_deg.shape == stage.result.flexion_deg.shape
+    assert np.max(np.abs(res.flexion_deg - stage.result.flexion_deg)) < 1e-9
+    assert stage.axis_method == axis and "pca_axis_angle_deg" in stage.axis_quality
+
+
+def test_imu_path_is_one_function_through_a_file(trial, tmp_path):
+    tr, sp, _ = trial
+    stage = estimate_imu(tr, sp)
+    assert stage.result is not None, stage.error
+    f = _opal_file(tr, sp, tmp_path)
     out = tmp_path / "knee.csv"
     rc = main(
         ["angle", "--imu", str(f), "--thigh", sp["imu_thigh_label"], "--shank",

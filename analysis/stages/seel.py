@@ -1,5 +1,10 @@
 """Stage 04, Seel et al. (2014) axis + the paper's angle on the simulated IMU ("simSeel",
-Table 1, section 4.1), and the time each axis estimate takes.
+Table 1, section 4.1), through the one estimation path.
+
+Each trial's triads go through :func:`analysis.core.estimate.flexion_from_triads` with
+``MethodOptions(axis="seel", datum="paper")``, the CLI's ``--markers ... --axis seel``: the
+simulated IMUs, the PCA of the same samples for the truth-free flexion sign, Seel's axis in
+its place with that sign (eqs. 2-3), in the paper's datum as the PCA stage's ``simIMU``.
 """
 
 from __future__ import annotations
@@ -10,37 +15,28 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from analysis.core.axis.pca import estimate_axis, flexion_from_axes, relative_angular_velocity
-from analysis.core.axis.seel import seel_axis
+from analysis.core.estimate import flexion_from_triads
 from analysis.core.kinematics.metrics import rmse
-from analysis.core.kinematics.rotations import quat_wxyz_to_matrix
+from analysis.core.options import MethodOptions
 from analysis.errors import AxisError, InputError
 from analysis.ingest.store import read_ingested
 from analysis.layout import ingest_path
-from analysis.stages.common import TRUTH_SOURCES, read_truth, triad_imu, truth_on
-from analysis.stages.pca import estimate_simimu
+from analysis.stages.common import TRUTH_SOURCES, read_truth, triad_points, truth_on
+
+__all__ = ["seel_subject", "seel_trial"]
 
 
-# ------------------------------------------------------------------------------ Seel stage
-def flexion_given_axes(
-    q_a: np.ndarray,
-    q_b: np.ndarray,
-    axis_a: np.ndarray,
-    axis_b: np.ndarray,
-    reference_axis_b: np.ndarray,
-) -> np.ndarray:
-    """The paper's angle calculation (eqs. 2–3, z–x–y) for given axes (e.g. Seel's).
-
-    The axes' common sign is taken from ``reference_axis_b`` — the PCA result of the same
-    trial, whose sign the truth-free rule of :func:`analysis.core.flexion.knee_flexion` decided —
-    so both estimators report flexion with the same sign convention.
-    """
-    if float(np.dot(axis_b, reference_axis_b)) < 0:
-        axis_a, axis_b = -np.asarray(axis_a), -np.asarray(axis_b)
-    theta, _, _ = flexion_from_axes(
-        quat_wxyz_to_matrix(q_a), quat_wxyz_to_matrix(q_b), axis_a, axis_b
-    )
-    return theta
+def seel_trial(tr, params: dict):
+    """The Seel axis and the paper's angle on one ingested trial's simulated IMUs (module
+    docstring): :class:`analysis.core.estimate.TriadFlexion` of
+    ``MethodOptions(frame=params["frame"], axis="seel", datum="paper")``. Raises
+    :class:`~analysis.errors.AxisError` or :class:`~analysis.errors.InputError` as the one path
+    does."""
+    where = f"{tr.subject} trial {tr.trial}"
+    opts = MethodOptions(frame=params["frame"], axis="seel", datum="paper")
+    thigh = triad_points(tr, params["thigh_triad"])
+    shank = triad_points(tr, params["shank_triad"])
+    return flexion_from_triads(thigh, shank, tr.marker_rate_hz, opts, where=where)
 
 
 def seel_subject(
@@ -49,17 +45,14 @@ def seel_subject(
     """Seel et al. (2014) axis + the paper's angle on the simulated IMU ("simSeel", Table 1).
 
     Returns ``(per_trial, timing)``: zero-mean/absolute RMSE against both truths, the angle
-    between the Seel and PCA axes (deg), and in ``timing`` the wall time of each axis
-    estimate on the same samples (not deterministic: kept out of the published tables).
+    between the Seel and PCA axes in the shank frame (deg, ``axis_diff_pca_deg``), whether
+    Seel's search converged, and in ``timing`` the wall time of each trial's estimate through
+    the one path (:func:`seel_trial`; not deterministic: kept out of the published tables).
     """
-
     subject = params["subject"]
     rows, timing = [], []
     for trial in params["trials"]:
         tr = read_ingested(ingest_path(build_dir, subject, trial))
-        th = triad_imu(tr, params["thigh_triad"])
-        sh = triad_imu(tr, params["shank_triad"])
-        ok = np.isfinite(th.gyro_rad_s).all(1) & np.isfinite(sh.gyro_rad_s).all(1)
         row = {
             "subject": subject,
             "trial": int(trial),
@@ -68,38 +61,16 @@ def seel_subject(
         }
         try:
             t0 = time.perf_counter()
-            w_rel = relative_angular_velocity(
-                th.d_lab_s, sh.d_lab_s, th.gyro_rad_s, sh.gyro_rad_s, "B"
-            )
-            pca_axis = estimate_axis(w_rel).axis
-            t_pca = time.perf_counter() - t0
-            t0 = time.perf_counter()
-            sr = seel_axis(
-                th.gyro_rad_s[ok],
-                sh.gyro_rad_s[ok],
-                quat_thigh_wxyz=th.quat_wxyz[ok],
-                quat_shank_wxyz=sh.quat_wxyz[ok],
-            )
+            est = seel_trial(tr, params)
             t_seel = time.perf_counter() - t0
-            ref = estimate_simimu(tr, params).result
-            if ref is None:
-                raise AxisError("PCA reference for the flexion sign failed")
-            flex = flexion_given_axes(th.quat_wxyz, sh.quat_wxyz, sr.axis_A, sr.axis_B, ref.axis_B)
-            row["axis_diff_pca_deg"] = float(
-                np.degrees(np.arccos(min(1.0, abs(float(sr.axis_B @ pca_axis)))))
-            )
-            row["seel_converged"] = bool(sr.converged)
+            flex = est.result.flexion_deg
+            row["axis_diff_pca_deg"] = float(est.axis_quality["pca_axis_angle_deg"]["B"])
+            row["seel_converged"] = bool(est.axis_quality["converged"])
             row["error"] = ""
             timing.append(
-                {
-                    "subject": subject,
-                    "trial": int(trial),
-                    "n": int(ok.sum()),
-                    "pca_s": t_pca,
-                    "seel_s": t_seel,
-                }
+                {"subject": subject, "trial": int(trial), "n": est.n_usable, "seel_s": t_seel}
             )
-        except AxisError as exc:
+        except (AxisError, InputError) as exc:
             flex = np.full(tr.time_s.shape, np.nan)
             row.update({"axis_diff_pca_deg": np.nan, "seel_converged": False, "error": str(exc)})
         for src in TRUTH_SOURCES:

@@ -49,6 +49,7 @@ from analysis.errors import AxisError, InputError
 
 __all__ = [
     "OlssonResult",
+    "OlssonSettings",
     "olsson_axis",
     "olsson_residuals",
     "specific_force_from_poses",
@@ -196,9 +197,10 @@ def _huber(e: np.ndarray, n_g: int, scales: np.ndarray | None) -> tuple[np.ndarr
     return w / scale**2, rho
 
 
-def _solve(data, ja, jb, wg, wa, max_iter, tol, scales=None):
+def _solve(data, ja, jb, wg, wa, limits, scales=None):
     """Levenberg-Marquardt from (ja, jb) on the Huber cost with fixed block ``scales`` (squared
-    cost when None); returns ja, jb, cost, iterations, converged."""
+    cost when None), ``limits = (max_iter, tol)``; returns ja, jb, cost, iterations, converged."""
+    max_iter, tol = limits
     n_g = data[0].shape[0]
     e, jac, _ = _weighted(data, ja, jb, wg, wa)
     w, rho = _huber(e, n_g, scales)
@@ -241,19 +243,30 @@ def _clean(gyro_a, gyro_b, acc_a, acc_b, where):
     return [x[ok] for x in arrs]
 
 
+@dataclass(frozen=True)
+class OlssonSettings:
+    """The search of :func:`olsson_axis`: ``w0`` the relative weight of the gyroscope to the
+    accelerometer residual (Olsson's ``w0``); ``n_starts`` random start pairs (uniform on the
+    sphere, ``default_rng(rng_seed)``); ``max_iter``, ``tol`` the Levenberg-Marquardt limits
+    per start; ``max_samples``: more finite samples than this are strided evenly down to about
+    this many (None = all)."""
+
+    w0: float = W0
+    n_starts: int = 6
+    rng_seed: int = 0
+    max_iter: int = 100
+    tol: float = 1e-10
+    max_samples: int | None = 4000
+
+
 def olsson_axis(
     gyro_thigh_rad_s: np.ndarray,
     gyro_shank_rad_s: np.ndarray,
     acc_thigh_m_s2: np.ndarray,
     acc_shank_m_s2: np.ndarray,
     *,
-    w0: float = W0,
-    n_starts: int = 6,
-    rng_seed: int = 0,
-    max_iter: int = 100,
-    tol: float = 1e-10,
-    max_samples: int | None = 4000,
     initial: tuple[np.ndarray, np.ndarray] | None = None,
+    settings: OlssonSettings = OlssonSettings(),
     where: str = "olsson_axis",
 ) -> OlssonResult:
     """Knee hinge axis in both sensor frames from gyroscopes and accelerometers (Olsson 2020).
@@ -263,11 +276,8 @@ def olsson_axis(
     gyro_thigh_rad_s, gyro_shank_rad_s : (N, 3) body-frame angular velocity of the thigh (A) and
         shank (B) sensors, rad/s, same time base; rows with NaN are dropped.
     acc_thigh_m_s2, acc_shank_m_s2 : (N, 3) body-frame specific force, m/s^2, same samples.
-    w0 : relative weight of the gyroscope to the accelerometer residual (Olsson's ``w0``).
-    n_starts : random start pairs (uniform on the sphere, ``default_rng(rng_seed)``).
-    max_iter, tol : Levenberg-Marquardt limits per start.
-    max_samples : more finite samples than this are strided evenly down to about this many
-        (None = all).
+    settings : :class:`OlssonSettings` (the weight ``w0``, the starts, the solver's limits,
+        the sample stride).
     initial : optional start pair ``(j_A, j_B)`` tried first (e.g. a previous estimate).
     where : name of the input for error messages.
 
@@ -277,6 +287,8 @@ def olsson_axis(
     :class:`~analysis.errors.AxisError` (no motion: the gyroscope residual carries no
     information).
     """
+    w0, n_starts, rng_seed = settings.w0, settings.n_starts, settings.rng_seed
+    max_iter, tol, max_samples = settings.max_iter, settings.tol, settings.max_samples
     ga, gb, aa, ab = _clean(
         gyro_thigh_rad_s, gyro_shank_rad_s, acc_thigh_m_s2, acc_shank_m_s2, where
     )
@@ -327,13 +339,13 @@ def _robust_solution(data, starts, wg, wa, max_iter, tol, floor):
     Algorithm 1). Returns (best solution, the other pairing's cost, the scales)."""
     best = None
     for sa, sb in starts:
-        sol = _solve(data, sa, sb, wg, wa, max_iter, tol)
+        sol = _solve(data, sa, sb, wg, wa, (max_iter, tol))
         if best is None or sol[2] < best[2]:
             best = sol
     e0, _, _ = _weighted(data, best[0], best[1], wg, wa)
     scales = _block_scales(e0, data[0].shape[0], floor)
-    keep = _solve(data, best[0], best[1], wg, wa, max_iter, tol, scales)
-    flip = _solve(data, best[0], -best[1], wg, wa, max_iter, tol, scales)
+    keep = _solve(data, best[0], best[1], wg, wa, (max_iter, tol), scales)
+    flip = _solve(data, best[0], -best[1], wg, wa, (max_iter, tol), scales)
     if flip[2] < keep[2]:
         return flip, keep[2], scales
     return keep, flip[2], scales

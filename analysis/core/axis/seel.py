@@ -146,6 +146,8 @@ from analysis.errors import InputError
 
 __all__ = [
     "SeelResult",
+    "SeelSettings",
+    "SeelSettings",
     "seel_axis",
     "seel_cost",
     "sphere_to_axis",
@@ -463,20 +465,38 @@ def _tied_fit(j1_free, j2_free, d_ab, g1o, g2o, max_iter, tol):
     return flip * j1, flip * j2, best, costs
 
 
+@dataclass(frozen=True)
+class SeelSettings:
+    """The search of :func:`seel_axis` (module docstring).
+
+    n_starts : number of random start pairs (uniform on the sphere, seeded by ``rng_seed``).
+    max_iter : Levenberg-Marquardt iterations per start.
+    tol : relative cost decrease below which a start counts as converged.
+    max_samples : if more finite samples than this, the optimisation uses an evenly strided
+        subset of about this size (the sign pairing always uses all samples); None = all.
+    tie_axes : with both orientations given, also estimate one physical axis, ``j1 = R_AB j2``
+        with ``R_AB`` the mean relative orientation, and return it unless it raises Seel's cost
+        by more than :data:`MAX_TIE_COST_RISE` (module docstring, "One physical axis"); False =
+        Seel's two independent axes, paired in sign only.
+    """
+
+    n_starts: int = 12
+    max_iter: int = 200
+    rng_seed: int = 0
+    tol: float = 1e-10
+    max_samples: int | None = 5000
+    tie_axes: bool = True
+
+
 def seel_axis(
     gyro_thigh_rad_s: np.ndarray,
     gyro_shank_rad_s: np.ndarray,
     *,
-    n_starts: int = 12,
-    max_iter: int = 200,
-    rng_seed: int = 0,
-    tol: float = 1e-10,
-    initial: np.ndarray | None = None,
     quat_thigh_wxyz: np.ndarray | None = None,
     quat_shank_wxyz: np.ndarray | None = None,
     rate_hz: float | None = None,
-    max_samples: int | None = 5000,
-    tie_axes: bool = True,
+    initial: np.ndarray | None = None,
+    settings: SeelSettings = SeelSettings(),
 ) -> SeelResult:
     """Identify the knee hinge axis from two gyroscopes (Seel et al. 2014, section 3.1).
 
@@ -485,9 +505,6 @@ def seel_axis(
     gyro_thigh_rad_s, gyro_shank_rad_s : (N, 3) angular velocity of the thigh sensor (frame A)
         and shank sensor (frame B), each in its own body frame, rad/s, same time base. Rows
         with any NaN are dropped.
-    n_starts : number of random start pairs (uniform on the sphere, seeded by ``rng_seed``).
-    max_iter : Levenberg-Marquardt iterations per start.
-    tol : relative cost decrease below which a start counts as converged.
     initial : optional (K, 2, 3) start pairs ``[j1, j2]`` (frames A, B) tried before the
         random ones (e.g. a previous solution, or the PCA axis).
     quat_thigh_wxyz, quat_shank_wxyz : optional (N, 4) scalar-first orientations sensor ->
@@ -496,12 +513,8 @@ def seel_axis(
         docstring).
     rate_hz : sample rate, Hz; enables the gyro-only sign pairing when no orientations are
         given.
-    max_samples : if more finite samples than this, the optimisation uses an evenly strided
-        subset of about this size (the sign pairing always uses all samples); None = all.
-    tie_axes : with both orientations given, also estimate one physical axis, ``j1 = R_AB j2``
-        with ``R_AB`` the mean relative orientation, and return it unless it raises Seel's cost
-        by more than :data:`MAX_TIE_COST_RISE` (module docstring, "One physical axis"); False =
-        Seel's two independent axes, paired in sign only.
+    settings : :class:`SeelSettings`, the search (starts, iterations, tolerance, the sample
+        stride, whether to tie the two axes into one physical axis).
 
     Returns
     -------
@@ -512,6 +525,8 @@ def seel_axis(
     InputError if the arrays are not (N, 3) or fewer than 10 finite samples remain, or the
     orientation arrays do not match the gyros.
     """
+    n_starts, max_iter, rng_seed = settings.n_starts, settings.max_iter, settings.rng_seed
+    tol, max_samples, tie_axes = settings.tol, settings.max_samples, settings.tie_axes
     g1_all = np.asarray(gyro_thigh_rad_s, dtype=float)
     g1, g2 = _clean(g1_all, gyro_shank_rad_s)
     if g1.shape[0] < 10:

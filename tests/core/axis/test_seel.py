@@ -9,6 +9,7 @@ import pytest
 
 from analysis.core.axis.seel import (
     MAX_TIE_COST_RISE,
+    SeelSettings,
     axis_to_sphere,
     seel_axis,
     seel_cost,
@@ -77,9 +78,9 @@ def test_bad_start_single_vs_multistart():
     ob = np.cross(tb, [0.0, 0.0, 1.0])
     ob /= np.linalg.norm(ob)
     bad = np.array([[oa, ob]])
-    single = seel_axis(d["g1"], d["g2"], n_starts=0, initial=bad)
+    single = seel_axis(d["g1"], d["g2"], initial=bad, settings=SeelSettings(n_starts=0))
     assert single.starts_tried == 1
-    multi = seel_axis(d["g1"], d["g2"], n_starts=12, initial=bad)
+    multi = seel_axis(d["g1"], d["g2"], initial=bad, settings=SeelSettings(n_starts=12))
     assert multi.starts_tried == 13
     assert _line_angle_deg(multi.axis_A, ta) < 0.5
     assert _line_angle_deg(multi.axis_B, tb) < 0.5
@@ -96,7 +97,9 @@ def test_wrong_local_minimum_is_escaped():
     cand /= np.linalg.norm(cand, axis=-1, keepdims=True)
     wrong = None
     for c in cand:
-        r = seel_axis(d["g1"], d["g2"], n_starts=0, initial=c[None], max_samples=600)
+        r = seel_axis(
+            d["g1"], d["g2"], initial=c[None], settings=SeelSettings(n_starts=0, max_samples=600)
+        )
         err = max(_line_angle_deg(r.axis_A, d["true_a"]), _line_angle_deg(r.axis_B, d["true_b"]))
         if err > 5:
             wrong, wrong_cost = c, r.cost
@@ -104,7 +107,7 @@ def test_wrong_local_minimum_is_escaped():
     # this motion has a wrong local minimum (about 2 deg / 20 deg off, cost ~44 (rad/s)^2)
     assert wrong is not None
     assert wrong_cost > 1.0
-    multi = seel_axis(d["g1"], d["g2"], n_starts=12, initial=wrong[None])
+    multi = seel_axis(d["g1"], d["g2"], initial=wrong[None], settings=SeelSettings(n_starts=12))
     assert _line_angle_deg(multi.axis_A, d["true_a"]) < 0.5
     assert _line_angle_deg(multi.axis_B, d["true_b"]) < 0.5
     assert multi.cost < 1e-2 * wrong_cost
@@ -124,8 +127,8 @@ def test_deterministic_and_nan_rows_ignored():
     d = turning_hinge(2)
     g1 = d["g1"].copy()
     g1[::50] = np.nan
-    r1 = seel_axis(g1, d["g2"], rng_seed=3)
-    r2 = seel_axis(g1, d["g2"], rng_seed=3)
+    r1 = seel_axis(g1, d["g2"], settings=SeelSettings(rng_seed=3))
+    r2 = seel_axis(g1, d["g2"], settings=SeelSettings(rng_seed=3))
     np.testing.assert_array_equal(r1.axis_A, r2.axis_A)
     assert _line_angle_deg(r1.axis_A, d["true_a"]) < 0.5
 
@@ -212,7 +215,7 @@ def test_tie_off_is_seels_free_pair():
     d = wobbly_gait(1)
     kw = dict(quat_thigh_wxyz=d["quat_a"], quat_shank_wxyz=d["quat_b"])
     tied = seel_axis(d["g1"], d["g2"], **kw)
-    free = seel_axis(d["g1"], d["g2"], tie_axes=False, **kw)
+    free = seel_axis(d["g1"], d["g2"], settings=SeelSettings(tie_axes=False), **kw)
     assert not free.tied and tied.tied
     np.testing.assert_allclose(free.axis_A, tied.free_axis_A)
     np.testing.assert_allclose(free.axis_B, tied.free_axis_B)
