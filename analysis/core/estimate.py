@@ -535,11 +535,6 @@ def flexion_from_imus(
             where, f"too few samples inside the span {span_s}: {a.time_s.size} < {MIN_SAMPLES}"
         )
     d_a, d_b = quat_wxyz_to_matrix(a.quat_wxyz), quat_wxyz_to_matrix(b.quat_wxyz)
-    geom = None  # an orientation-only table: the gait rules decide the sign (docs/sign-rule.md)
-    if a.acc_m_s2 is not None and b.acc_m_s2 is not None:
-        geom = geometry_from_accelerometers(
-            d_a, a.gyro_rad_s, a.acc_m_s2, d_b, b.gyro_rad_s, b.acc_m_s2, rate
-        )
     segments = PairedSegments.from_quaternions(
         a.quat_wxyz,
         b.quat_wxyz,
@@ -550,8 +545,11 @@ def flexion_from_imus(
         rate_hz=float(rate),
         acc_thigh_m_s2=a.acc_m_s2,
         acc_shank_m_s2=b.acc_m_s2,
-        geometry=geom,
     )
+    geom = None  # an orientation-only table: the gait rules decide the sign (docs/sign-rule.md)
+    if a.acc_m_s2 is not None and b.acc_m_s2 is not None:
+        geom = geometry_from_accelerometers(segments)
+        segments = replace(segments, geometry=geom)
     res, quality = _flexion(segments, options, where)
     res, chosen, datums = _imu_datum(res, segments, a.time_s, options, where)
     return ImuFlexion(

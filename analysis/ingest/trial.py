@@ -46,7 +46,12 @@ from analysis.core.kinematics.filtering import fill_gaps, filter_markers
 from analysis.core.kinematics.rotations import slerp_wxyz
 from analysis.core.sensors.orientation import ORIENTATIONS
 from analysis.core.sensors.simimu import simulated_imu
-from analysis.core.sensors.sync import trigger_edge_time, trigger_offset, xcorr_offset
+from analysis.core.sensors.sync import (
+    XcorrSettings,
+    trigger_edge_time,
+    trigger_offset,
+    xcorr_offset,
+)
 from analysis.errors import InputError
 from analysis.ingest.detectors import (
     DEFAULT_PARAMS,
@@ -225,10 +230,12 @@ def _xcorr(res: IngestedTrial, md, sims: dict, sensors: dict, p: dict) -> float:
             md.rate_hz,
             [sensors[s].gyro_rad_s for s in SEGMENTS],
             [sensors[s].time_us for s in SEGMENTS],
-            tuple(p["xcorr_lag_window_s"]),
-            int(p["xcorr_min_overlap_frac"] * md.n_frames),
-            p["xcorr_lowpass_hz"],
-            p["dropout_max_s"],
+            XcorrSettings(
+                tuple(p["xcorr_lag_window_s"]),
+                int(p["xcorr_min_overlap_frac"] * md.n_frames),
+                p["xcorr_lowpass_hz"],
+                p["dropout_max_s"],
+            ),
         )
         xq = xr.quality
     res.sync_quality = float(xq)

@@ -146,13 +146,7 @@ def geometry_from_poses(
 
 
 def geometry_from_accelerometers(
-    d_g_a: np.ndarray,
-    gyro_a_rad_s: np.ndarray,
-    acc_a_m_s2: np.ndarray,
-    d_g_b: np.ndarray,
-    gyro_b_rad_s: np.ndarray,
-    acc_b_m_s2: np.ndarray,
-    rate_hz: float,
+    segments,
     *,
     rcond: float = 0.05,
     lowpass_hz: float | None = ACC_GEOMETRY_LOWPASS_HZ,
@@ -176,10 +170,18 @@ def geometry_from_accelerometers(
 
     Parameters
     ----------
-    d_g_a, d_g_b : (N, 3, 3) sensor -> G orientations; gyro_* : (N, 3) rad/s body frame;
-    acc_* : (N, 3) specific force m/s^2 body frame; rate_hz : sample rate (for dw/dt, central
-    differences with ``numpy.gradient``, and the low-pass).
+    segments : an :class:`analysis.core.kinematics.segments.PairedSegments` (the record that
+        holds a :class:`SegmentGeometry`, hence not imported here) with both specific
+        forces and the sample rate: ``d_g_a``, ``d_g_b`` (N, 3, 3) sensor -> G orientations; the
+        gyroscopes (N, 3) rad/s body frame; ``acc_*`` (N, 3) specific force m/s^2 body frame;
+        ``rate_hz`` the sample rate (for dw/dt, central differences with ``numpy.gradient``,
+        and the low-pass). ValueError without them.
     """
+    s, rate_hz = segments, segments.rate_hz
+    if rate_hz is None or s.acc_thigh_m_s2 is None or s.acc_shank_m_s2 is None:
+        raise ValueError("geometry_from_accelerometers needs both specific forces and rate_hz")
+    d_g_a, d_g_b, acc_a_m_s2, acc_b_m_s2 = s.d_g_a, s.d_g_b, s.acc_thigh_m_s2, s.acc_shank_m_s2
+    gyro_a_rad_s, gyro_b_rad_s = s.gyro_thigh_rad_s, s.gyro_shank_rad_s
     dt = 1.0 / float(rate_hz)
     if lowpass_hz is not None:
         sos = butter_zero_phase_sos(min(float(lowpass_hz), 0.4 * float(rate_hz)), rate_hz, 2)

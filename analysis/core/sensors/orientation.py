@@ -44,6 +44,7 @@ from analysis.core.axis.pca import estimate_axis
 from analysis.core.kinematics.geometry import geometry_from_accelerometers
 from analysis.core.kinematics.linalg import gemv, mtv, mv
 from analysis.core.kinematics.rotations import quat_wxyz_to_matrix
+from analysis.core.kinematics.segments import PairedSegments
 from analysis.core.sensors.onboard import check_onboard
 from analysis.errors import AxisError, InputError
 
@@ -265,11 +266,9 @@ def heading_offset_from_hinge(
 def refine_heading_with_pca(
     q_thigh_wxyz: np.ndarray,
     q_shank_6d_wxyz: np.ndarray,
-    gyro_thigh_rad_s: np.ndarray,
-    gyro_shank_rad_s: np.ndarray,
+    gyro_rad_s: tuple[np.ndarray, np.ndarray],
     heading: HeadingEstimate,
-    axis_a: np.ndarray,
-    axis_b: np.ndarray,
+    axes: tuple[np.ndarray, np.ndarray],
     rate_hz: float,
     *,
     window_s: float | None = HEADING_WINDOW_S,
@@ -277,10 +276,13 @@ def refine_heading_with_pca(
     """One refinement of the relative heading with the paper's PCA axis (section 2).
 
     With the shank re-expressed in the thigh's frame by ``heading``, the PCA axis of eq. 1 in
-    A and in B (:func:`analysis.core.axis.pca.estimate_axis`), sign-matched to ``axis_a`` /
-    ``axis_b``, replaces the Olsson axes in :func:`heading_offset_from_hinge`. Returns the new
-    heading estimate and the two axes used.
+    A and in B (:func:`analysis.core.axis.pca.estimate_axis`, from the thigh and shank
+    gyroscopes ``gyro_rad_s``, (N, 3) rad/s each), sign-matched to ``axes = (axis_a, axis_b)``,
+    replaces the Olsson axes in :func:`heading_offset_from_hinge`. Returns the new heading
+    estimate and the two axes used.
     """
+    gyro_thigh_rad_s, gyro_shank_rad_s = gyro_rad_s
+    axis_a, axis_b = axes
     q_b = rotate_heading(q_shank_6d_wxyz, heading.delta_rad)
     d_a, d_b = quat_wxyz_to_matrix(q_thigh_wxyz), quat_wxyz_to_matrix(q_b)
     w_g = mv(d_b, gyro_shank_rad_s) - mv(d_a, gyro_thigh_rad_s)
@@ -396,13 +398,15 @@ def _pairing_residuals(q_a, q_b6, delta_rad, thigh, shank, rate_hz) -> tuple[flo
         d_b = quat_wxyz_to_matrix(rotate_heading(q_b6, delta_rad + extra))
         try:
             geom = geometry_from_accelerometers(
-                d_a,
-                thigh.gyro_rad_s,
-                thigh.acc_m_s2,
-                d_b,
-                shank.gyro_rad_s,
-                shank.acc_m_s2,
-                rate_hz,
+                PairedSegments(
+                    d_a,
+                    d_b,
+                    thigh.gyro_rad_s,
+                    shank.gyro_rad_s,
+                    rate_hz=rate_hz,
+                    acc_thigh_m_s2=thigh.acc_m_s2,
+                    acc_shank_m_s2=shank.acc_m_s2,
+                )
             )
             out.append(float(geom.residual_rms))
         except AxisError:
@@ -434,7 +438,7 @@ def _six_d_heading(thigh, shank, rate_hz, window_s, vqf_params, where) -> Orient
         jb = -jb
         first = heading_offset_from_hinge(q_a, q_b6, ja, jb, rate_hz, window_s=window_s)
     heading, _, _ = refine_heading_with_pca(
-        q_a, q_b6, thigh.gyro_rad_s, shank.gyro_rad_s, first, ja, jb, rate_hz, window_s=window_s
+        q_a, q_b6, (thigh.gyro_rad_s, shank.gyro_rad_s), first, (ja, jb), rate_hz, window_s=window_s
     )
     warnings = []
     if rule == "olsson-accelerometer" and not olsson_ratio >= MIN_PAIRING_RATIO:

@@ -38,6 +38,7 @@ __all__ = [
     "trigger_edge_time",
     "trigger_offset",
     "XcorrResult",
+    "XcorrSettings",
     "xcorr_lag",
     "resample_linear",
     "xcorr_offset",
@@ -185,15 +186,28 @@ def resample_linear(t_s: np.ndarray, x: np.ndarray, t_new_s: np.ndarray) -> np.n
     )
 
 
+@dataclass(frozen=True)
+class XcorrSettings:
+    """The search of :func:`xcorr_offset`: ``lag_window_s`` (min, max) of ``offset - t0`` in
+    seconds, with ``t0`` the earliest first Opal timestamp (where the Vicon zero may lie
+    relative to the IMU recording start); ``min_overlap`` valid pairs a lag needs; ``lowpass_hz``
+    when given, both magnitudes are low-passed at this frequency with the same zero-phase
+    Butterworth (:func:`analysis.core.kinematics.filtering.lowpass_runs`, on the common grid)
+    before correlating (zero phase, so the lag is not biased); ``max_gap_s`` grid points inside
+    a timestamp gap (dropout) longer than this are NaN, not interpolated across."""
+
+    lag_window_s: tuple[float, float]
+    min_overlap: int = 100
+    lowpass_hz: float | None = None
+    max_gap_s: float = 0.1
+
+
 def xcorr_offset(
     omega_sim: list[np.ndarray],
     vicon_rate_hz: float,
     gyro: list[np.ndarray],
     imu_time_us: list[np.ndarray],
-    lag_window_s: tuple[float, float],
-    min_overlap: int = 100,
-    lowpass_hz: float | None = None,
-    max_gap_s: float = 0.1,
+    settings: XcorrSettings,
 ) -> tuple[float, XcorrResult]:
     """Clock offset (s, module convention) from ``|omega|`` vs ``|g|`` cross-correlation.
 
@@ -203,19 +217,16 @@ def xcorr_offset(
         Vicon grid ``t = k / vicon_rate_hz`` (section 3.3 simulated IMU).
     gyro : per sensor, (Ni, 3) Opal gyroscope (rad/s, sensor frame), same sensor order.
     imu_time_us : per sensor, (Ni,) Opal timestamps, µs since the Unix epoch.
-    lag_window_s : (min, max) of ``offset - t0`` in seconds, with ``t0`` the earliest first
-        Opal timestamp: where the Vicon zero may lie relative to the IMU recording start.
-    lowpass_hz : when given, both magnitudes are low-passed at this frequency with the same
-        zero-phase Butterworth (:func:`analysis.core.kinematics.filtering.lowpass_runs`, on the common 100 Hz
-        grid) before correlating; zero phase, so the lag is not biased.
-    max_gap_s : grid points inside a timestamp gap (dropout) longer than this are NaN, not
-        interpolated across.
+    settings : :class:`XcorrSettings` (the lag window, the minimum overlap, the low-pass, the
+        longest gap interpolated across).
 
     Returns
     -------
     (offset_s, result): ``t_vicon = t_imu_epoch_s - offset_s``; ``result.lag_s`` is relative
     to ``t0``.
     """
+    lag_window_s, min_overlap = settings.lag_window_s, settings.min_overlap
+    lowpass_hz, max_gap_s = settings.lowpass_hz, settings.max_gap_s
     t0_us = int(min(int(t[0]) for t in imu_time_us))
     t_end = max(float(int(t[-1]) - t0_us) / 1e6 for t in imu_time_us)
     grid = np.arange(0.0, t_end + 0.5 / vicon_rate_hz, 1.0 / vicon_rate_hz)

@@ -290,13 +290,15 @@ def test_sign_rule_on_activities(kind, source):
             geom = _geom(h)
         else:
             geom = geometry_from_accelerometers(
-                h["d_g_a"],
-                h["gyro_a"],
-                h["acc_a"],
-                h["d_g_b"],
-                h["gyro_b"],
-                h["acc_b"],
-                h["rate_hz"],
+                PairedSegments(
+                    h["d_g_a"],
+                    h["d_g_b"],
+                    h["gyro_a"],
+                    h["gyro_b"],
+                    rate_hz=h["rate_hz"],
+                    acc_thigh_m_s2=h["acc_a"],
+                    acc_shank_m_s2=h["acc_b"],
+                )
             )
         res = knee_flexion(
             PairedSegments.from_quaternions(
@@ -341,7 +343,15 @@ def test_geometry_from_poses_recovers_knee_centre_vectors():
 def test_geometry_from_accelerometers_close_to_truth():
     h = make_hinge("squat", seed=9, duration_s=20.0, rate_hz=400.0)
     geom = geometry_from_accelerometers(
-        h["d_g_a"], h["gyro_a"], h["acc_a"], h["d_g_b"], h["gyro_b"], h["acc_b"], h["rate_hz"]
+        PairedSegments(
+            h["d_g_a"],
+            h["d_g_b"],
+            h["gyro_a"],
+            h["gyro_b"],
+            rate_hz=h["rate_hz"],
+            acc_thigh_m_s2=h["acc_a"],
+            acc_shank_m_s2=h["acc_b"],
+        )
     )
     ref = _geom(h)
     ax = h["axis_a_true"]
@@ -474,7 +484,9 @@ def test_sign_rule_accelerometers_with_sensor_noise(kind):
     ab = h["acc_b"] + rng.normal(0, 0.1, (n, 3))
     da = h["d_g_a"] @ Rotation.from_rotvec(np.deg2rad(rng.normal(0, 1, (n, 3)))).as_matrix()
     db = h["d_g_b"] @ Rotation.from_rotvec(np.deg2rad(rng.normal(0, 1, (n, 3)))).as_matrix()
-    geom = geometry_from_accelerometers(da, ga, aa, db, gb, ab, 128.0)
+    geom = geometry_from_accelerometers(
+        PairedSegments(da, db, ga, gb, rate_hz=128.0, acc_thigh_m_s2=aa, acc_shank_m_s2=ab)
+    )
     res = knee_flexion(
         PairedSegments.from_quaternions(
             matrix_to_quat_wxyz(da), matrix_to_quat_wxyz(db), ga, gb, geometry=geom, rate_hz=128.0

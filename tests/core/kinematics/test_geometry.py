@@ -13,6 +13,7 @@ from analysis.core.kinematics.geometry import (
     geometry_from_poses,
     straight_leg_angle,
 )
+from analysis.core.kinematics.segments import PairedSegments
 from tests.synthetic import make_leg
 
 
@@ -48,13 +49,29 @@ def _theta0_error(h, geom):
 def test_accelerometer_joint_position_low_pass_against_vibration(rate_hz):
     h = make_leg("tug", "anterior-both", seed=2, rate_hz=rate_hz)
     clean = geometry_from_accelerometers(
-        h["d_g_a"], h["gyro_a"], h["acc_a"], h["d_g_b"], h["gyro_b"], h["acc_b"], rate_hz
+        PairedSegments(
+            h["d_g_a"],
+            h["d_g_b"],
+            h["gyro_a"],
+            h["gyro_b"],
+            rate_hz=rate_hz,
+            acc_thigh_m_s2=h["acc_a"],
+            acc_shank_m_s2=h["acc_b"],
+        )
     )
     assert abs(_theta0_error(h, clean)) < 2.0
     v = _vibrate(h, rate_hz)
-    args = (v["d_g_a"], v["gyro_a"], v["acc_a"], v["d_g_b"], v["gyro_b"], v["acc_b"], rate_hz)
-    raw = geometry_from_accelerometers(*args, lowpass_hz=None)
-    filt = geometry_from_accelerometers(*args)
+    seg = PairedSegments(
+        v["d_g_a"],
+        v["d_g_b"],
+        v["gyro_a"],
+        v["gyro_b"],
+        rate_hz=rate_hz,
+        acc_thigh_m_s2=v["acc_a"],
+        acc_shank_m_s2=v["acc_b"],
+    )
+    raw = geometry_from_accelerometers(seg, lowpass_hz=None)
+    filt = geometry_from_accelerometers(seg)
     err_raw, err_filt = abs(_theta0_error(h, raw)), abs(_theta0_error(h, filt))
     # unfiltered, differentiating the vibrating gyroscope ruins the joint position (tens of
     # degrees on the straight leg); low-passed, the error stays within a few degrees

@@ -5,7 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from analysis.core.sensors.sync import trigger_edge_time, trigger_offset, xcorr_lag, xcorr_offset
+from analysis.core.sensors.sync import (
+    XcorrSettings,
+    trigger_edge_time,
+    trigger_offset,
+    xcorr_lag,
+    xcorr_offset,
+)
 
 
 def test_trigger_edge_linear_interpolation_exact():
@@ -75,7 +81,7 @@ def test_xcorr_offset_from_gyro_triplets_and_epoch_time():
     g_thigh = g_thigh + rng.normal(0, 0.02, g_thigh.shape)
     t_us = epoch0_us + np.round(ti * 1e6).astype(np.int64)
     off, res = xcorr_offset(
-        [om_thigh, om_shank], rate_v, [g_thigh, g_shank], [t_us, t_us], (-5.0, 15.0)
+        [om_thigh, om_shank], rate_v, [g_thigh, g_shank], [t_us, t_us], XcorrSettings((-5.0, 15.0))
     )
     assert abs(res.lag_s - d_true) < 2e-3
     assert off == pytest.approx(epoch0_us / 1e6 + d_true, abs=2e-3)
@@ -91,7 +97,9 @@ def test_xcorr_offset_does_not_interpolate_across_a_dropout():
     g = (_speed(ti - d_true)[:, None] * np.array([0.0, 1.0, 0.0]))[keep]
     t_us = 1_600_000_000_000_000 + np.round(ti[keep] * 1e6).astype(np.int64)
     om = _speed(tv)[:, None] * np.array([1.0, 0.0, 0.0])
-    off, res = xcorr_offset([om], rate_v, [g], [t_us], (-5.0, 15.0), max_gap_s=0.1)
+    off, res = xcorr_offset([om], rate_v, [g], [t_us], XcorrSettings((-5.0, 15.0), max_gap_s=0.1))
     assert abs(res.lag_s - d_true) < 1e-3 and res.quality > 0.999
-    _, res_interp = xcorr_offset([om], rate_v, [g], [t_us], (-5.0, 15.0), max_gap_s=1e9)
+    _, res_interp = xcorr_offset(
+        [om], rate_v, [g], [t_us], XcorrSettings((-5.0, 15.0), max_gap_s=1e9)
+    )
     assert res_interp.quality < res.quality  # a straight line across the gap hurts

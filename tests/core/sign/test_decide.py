@@ -67,7 +67,11 @@ def _run(h, path, *, noise=False, bias_rad_s=0.0, geometry=None):
     elif path == "markers":
         geom = geometry_from_poses(d_a, h["p_a"], d_b, h["p_b"])
     else:
-        geom = geometry_from_accelerometers(d_a, g_a, acc_a, d_b, g_b, acc_b, h["rate_hz"])
+        geom = geometry_from_accelerometers(
+            PairedSegments(
+                d_a, d_b, g_a, g_b, rate_hz=h["rate_hz"], acc_thigh_m_s2=acc_a, acc_shank_m_s2=acc_b
+            )
+        )
     return knee_flexion(
         PairedSegments.from_quaternions(
             matrix_to_quat_wxyz(d_a),
@@ -157,7 +161,15 @@ def test_wrong_straight_leg_never_outvotes_gait():
     good = _run(h, "imu")
     ax_a, ax_b = good.axis_A, good.axis_B
     geom0 = geometry_from_accelerometers(
-        h["d_g_a"], h["gyro_a"], h["acc_a"], h["d_g_b"], h["gyro_b"], h["acc_b"], h["rate_hz"]
+        PairedSegments(
+            h["d_g_a"],
+            h["d_g_b"],
+            h["gyro_a"],
+            h["gyro_b"],
+            rate_hz=h["rate_hz"],
+            acc_thigh_m_s2=h["acc_a"],
+            acc_shank_m_s2=h["acc_b"],
+        )
     )
     spin = Rotation.from_rotvec(np.deg2rad(-120.0) * ax_b).as_matrix()
     bad = SegmentGeometry(geom0.u_a, spin @ geom0.u_b, geom0.source, 0.0, geom0.n_used)
