@@ -4,6 +4,8 @@ import sys
 
 from analysis.cli import main
 
+__all__ = ["console_main"]
+
 
 def console_main() -> int:
     """The ``angle`` command of the installed package (``pip install .``, pyproject.toml):

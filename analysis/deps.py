@@ -40,6 +40,24 @@ from pathlib import Path
 from analysis.errors import InputError, exit_status
 from analysis.files import atomic_write_text
 
+__all__ = [
+    "PACKAGE",
+    "module_file",
+    "absolute_module",
+    "package_exports",
+    "import_nodes",
+    "imported_modules",
+    "module_name",
+    "import_graph",
+    "notebook_code",
+    "closure",
+    "run_module_files",
+    "notebook_files",
+    "declared_data_files",
+    "deps_makefile",
+    "main",
+]
+
 PACKAGE = "analysis"
 
 

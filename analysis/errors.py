@@ -12,6 +12,8 @@ import sys
 from collections.abc import Callable, Mapping
 from pathlib import Path
 
+__all__ = ["InputError", "AxisError", "exit_status"]
+
 
 class InputError(ValueError):
     """Bad input: ``where`` names the file or field, ``what`` says what is wrong."""

@@ -42,6 +42,16 @@ from analysis.files import atomic_path, atomic_write_text
 from analysis.params import load_subject_params
 from analysis.progress import report
 
+__all__ = [
+    "INLINE_BACKEND",
+    "notebook_parameters",
+    "resolve_parameters",
+    "kernel_environment",
+    "count_images",
+    "run_notebook",
+    "main",
+]
+
 _VOLATILE_NB_KEYS = ("start_time", "end_time", "duration")
 #: matplotlib backend of the kernel: figures become ``image/png`` outputs of their cell
 INLINE_BACKEND = "module://matplotlib_inline.backend_inline"

@@ -48,6 +48,25 @@ import yaml  # noqa: E402
 from analysis.errors import InputError, exit_status  # noqa: E402
 from analysis.layout import PARAMS_DIR  # noqa: E402
 
+__all__ = [
+    "SCHEMA_DIR",
+    "PACKAGE_SCHEMAS",
+    "FILE_KINDS",
+    "REFERENCE_PAGE",
+    "load_schema",
+    "schema_kinds",
+    "kind_of",
+    "check",
+    "read_yaml",
+    "load_params_file",
+    "subject_schema",
+    "validate_subject_params",
+    "load_subject_params",
+    "natural_key",
+    "subject_ids",
+    "parameters_reference",
+]
+
 #: where the schemas live (``<kind>.schema.json``)
 SCHEMA_DIR = PARAMS_DIR / "schema"
 #: schemas that ship inside the package (kind -> file), for files users write themselves

@@ -37,6 +37,18 @@ from pathlib import Path
 
 from analysis.errors import InputError, exit_status
 
+__all__ = [
+    "PROGRESS_ENV",
+    "BAR_INTERVAL_TERMINAL_S",
+    "BAR_INTERVAL_LOG_S",
+    "progress_bar",
+    "start",
+    "report",
+    "summary",
+    "run",
+    "main",
+]
+
 #: environment variable naming the progress file of the running ``make all``
 PROGRESS_ENV = "PROGRESS_FILE"
 #: seconds between two updates of a :func:`progress_bar` on a terminal, and into a log

@@ -105,7 +105,7 @@ def bench_offline(runs: int, h=None) -> dict:
 
 def bench_methods_per_trial(subject: str = "Y1", trials=(6, 7)) -> list[dict]:
     """Time per trial of every option of the methods stage on generated cohort trials."""
-    from analysis.cohort.generate import generate_cohort, load_params
+    from analysis.cohort.generate import GenerateRun, generate_cohort, load_params
     from analysis.ingest.store import write_ingested
     from analysis.ingest.trial import ingest_trial
     from analysis.io.manifest import read_manifest
@@ -123,9 +123,13 @@ def bench_methods_per_trial(subject: str = "Y1", trials=(6, 7)) -> list[dict]:
     with tempfile.TemporaryDirectory() as d:
         man_path = Path(d) / "data" / "manifest.csv"
         generate_cohort(
-            cp, out=Path(d) / "data", manifest=man_path, subjects=[subject], trials=list(trials),
-            jobs=1, progress=False, root=ROOT, static=False,
-        )  # fmt: skip
+            cp,
+            out=Path(d) / "data",
+            manifest=man_path,
+            subjects=[subject],
+            trials=list(trials),
+            run=GenerateRun(jobs=1, progress=False, root=ROOT, static=False),
+        )
         man = read_manifest(man_path)
         for t in trials:
             write_ingested(

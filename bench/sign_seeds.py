@@ -45,7 +45,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from analysis.cohort import world  # noqa: E402
-from analysis.cohort.generate import ANALYSED_TRIALS, generate_cohort, load_params  # noqa: E402
+from analysis.cohort.generate import ANALYSED_TRIALS, GenerateRun, generate_cohort, load_params  # noqa: E402
 from analysis.core.axis.pca import segment_frame  # noqa: E402
 from analysis.core.kinematics.geometry import SegmentGeometry, straight_leg_angle  # noqa: E402
 from analysis.core.sensors.simimu import simulated_imu  # noqa: E402
@@ -109,10 +109,7 @@ def cohort_for_seed(
         manifest,
         subjects,
         trials,
-        jobs=1,
-        progress=False,
-        root=ROOT,
-        static=False,
+        run=GenerateRun(jobs=1, progress=False, root=ROOT, static=False),
     )
     for s in subjects:
         p = load_subject_params(PARAMS_DIR / "subjects" / f"{s}.yaml")

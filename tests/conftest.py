@@ -34,7 +34,7 @@ def synthetic_cohort(tmp_path_factory):
     first. The generator writes the same bytes for a trial whatever else it generates
     (tests/cohort/test_generate.py), so a subset is the full cohort's files.
     """
-    from analysis.cohort.generate import generate_cohort, load_params
+    from analysis.cohort.generate import GenerateRun, generate_cohort, load_params
     from analysis.layout import PARAMS_DIR, ROOT
 
     made: dict[tuple[tuple[str, ...], tuple[int, ...]], Path] = {}
@@ -50,9 +50,7 @@ def synthetic_cohort(tmp_path_factory):
                 manifest,
                 list(key[0]),
                 list(key[1]),
-                jobs=1,
-                progress=False,
-                root=ROOT,
+                run=GenerateRun(jobs=1, progress=False, root=ROOT),
             )
             made[key] = manifest
         return made[key]

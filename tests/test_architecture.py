@@ -4,6 +4,11 @@
 * no import of another module's ``_private`` name, at any nesting, and no import of a
   package-private module (``analysis.io._common``) from outside its package;
 * no function longer than MAX_FUNCTION_LINES, except the cohort's physics tables named below;
+* no function with more than MAX_CORE_PARAMETERS parameters in analysis/core/, or more than
+  MAX_PARAMETERS elsewhere (analysis/cli.py aside): what travels together is a record;
+* every module has an ``__all__`` that names only what it defines (a package's lazy
+  ``__exports__`` only what its submodules define);
+* analysis/io imports, of the rest of analysis, only what its docstring says;
 * the complexity and import-style checks are ruff's (C90, TID252 in pyproject.toml).
 """
 
@@ -270,3 +275,168 @@ def test_imports_follow_the_layer_order():
     assert units - set(rank) == set(), "units missing from docs/architecture.md's layer order"
     assert set(rank) - units == set(), "layer order names units that do not exist"
     assert _upward_imports(graph, rank) == []
+
+
+# ------------------------------------------------------------------------ parameter counts
+#: the most parameters a function in analysis/core/ may take, and elsewhere in analysis/
+#: (analysis/cli.py, whose argparse wiring is exempt, aside): what travels together is a
+#: record (analysis/core/kinematics/segments.py: PairedSegments, the thresholds records)
+MAX_CORE_PARAMETERS = 7
+MAX_PARAMETERS = 8
+PARAMETER_EXEMPT = {"analysis/cli.py"}
+
+
+def _n_parameters(node: ast.FunctionDef | ast.AsyncFunctionDef) -> int:
+    """Every argument: positional-only, positional, keyword-only, ``*args`` and ``**kwargs``
+    (one each); a method's ``self`` / ``cls`` not counted."""
+    a = node.args
+    positional = a.posonlyargs + a.args
+    n = len(positional) + len(a.kwonlyargs) + (a.vararg is not None) + (a.kwarg is not None)
+    return n - (1 if positional and positional[0].arg in ("self", "cls") else 0)
+
+
+def _too_many_parameters(tree: ast.Module, rel: str) -> list[str]:
+    """``file:line name: n > limit`` for every function of ``rel`` over its limit."""
+    if rel in PARAMETER_EXEMPT:
+        return []
+    limit = MAX_CORE_PARAMETERS if rel.startswith("analysis/core/") else MAX_PARAMETERS
+    return [
+        f"{rel}:{node.lineno} {node.name}: {_n_parameters(node)} > {limit} parameters"
+        for node in ast.walk(tree)
+        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef) and _n_parameters(node) > limit
+    ]
+
+
+def test_parameter_rule_sees_violations():
+    src = (
+        "def ok(a, b, c, d, e, f, g):\n    pass\n"
+        "def eight(a, b, c, d, e, f, g, *, h=1):\n    pass\n"
+        "def star(a, *args, **kwargs):\n    pass\n"
+        "class C:\n    def m(self, a, b, c, d, e, f, g, h):\n        pass\n"
+        "def nine(a, b, /, c, d, *e, f, g, h, **i):\n    pass\n"
+    )
+    core = _too_many_parameters(ast.parse(src), "analysis/core/probe.py")
+    assert sorted(p.split(" ")[1] for p in core) == ["eight:", "m:", "nine:"]
+    assert any(p.endswith("nine: 9 > 7 parameters") for p in core)
+    other = _too_many_parameters(ast.parse(src), "analysis/stages/probe.py")
+    assert [p.split(" ")[1] for p in other] == ["nine:"]
+    assert _too_many_parameters(ast.parse(src), "analysis/cli.py") == []
+    star = ast.parse(src).body[2]
+    assert _n_parameters(star) == 3
+
+
+def test_functions_take_few_parameters():
+    problems = [p for path in _sources() for p in _too_many_parameters(_tree(path), _rel(path))]
+    assert problems == [], "use a record for what travels together:\n" + "\n".join(problems)
+
+
+# ------------------------------------------------------------------------------- __all__
+def _top_level_names(tree: ast.Module) -> set[str]:
+    """Names a module binds at its top level (definitions, assignments, imports), also inside
+    top-level ``if`` / ``try`` blocks."""
+    names: set[str] = set()
+    todo = list(tree.body)
+    while todo:
+        node = todo.pop()
+        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
+            names.add(node.name)
+        elif isinstance(node, ast.Assign | ast.AnnAssign | ast.AugAssign):
+            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+            for t in targets:
+                names |= {n.id for n in ast.walk(t) if isinstance(n, ast.Name)}
+        elif isinstance(node, ast.Import | ast.ImportFrom):
+            names |= {(a.asname or a.name).split(".")[0] for a in node.names}
+        elif isinstance(node, ast.If | ast.Try):
+            todo += node.body + node.orelse + getattr(node, "finalbody", [])
+            todo += [s for h in getattr(node, "handlers", []) for s in h.body]
+    return names
+
+
+def _all_problems(tree: ast.Module, rel: str) -> list[str]:
+    """What is wrong with the ``__all__`` of module ``rel``: missing, not a literal list of
+    strings (or, in a package ``__init__``, ``sorted(__exports__)`` of a literal dict), or
+    naming what the module does not define."""
+    value = next(
+        (
+            n.value
+            for n in tree.body
+            if isinstance(n, ast.Assign)
+            and any(isinstance(t, ast.Name) and t.id == "__all__" for t in n.targets)
+        ),
+        None,
+    )
+    if value is None:
+        return [f"{rel}: no __all__"]
+    if isinstance(value, ast.Call) and ast.unparse(value) == "sorted(__exports__)":
+        exports = next(
+            (
+                n.value
+                for n in tree.body
+                if isinstance(n, ast.Assign)
+                and any(isinstance(t, ast.Name) and t.id == "__exports__" for t in n.targets)
+            ),
+            None,
+        )
+        if not isinstance(exports, ast.Dict):
+            return [f"{rel}: __all__ = sorted(__exports__) without a literal __exports__ dict"]
+        package = Path(rel).parent
+        out = []
+        for k, v in zip(exports.keys, exports.values, strict=True):
+            name, sub = ast.literal_eval(k), ast.literal_eval(v)
+            path = ROOT / package / (sub.replace(".", "/") + ".py")
+            if not path.is_file():
+                path = ROOT / package / sub.replace(".", "/") / "__init__.py"
+            if not path.is_file() or name not in _top_level_names(_tree(path)):
+                out.append(f"{rel}: __exports__ names {name!r}, not defined in {sub}")
+        return out
+    try:
+        names = ast.literal_eval(value)
+    except ValueError:
+        return [f"{rel}: __all__ is not a literal list"]
+    if not isinstance(names, list | tuple) or not all(isinstance(n, str) for n in names):
+        return [f"{rel}: __all__ is not a list of strings"]
+    defined = _top_level_names(tree)
+    return [
+        f"{rel}: __all__ names {n!r}, which it does not define" for n in names if n not in defined
+    ]
+
+
+def test_all_rule_sees_violations():
+    assert _all_problems(ast.parse("x = 1\n"), "analysis/p.py") == ["analysis/p.py: no __all__"]
+    src = "import numpy as np\nfrom a import b\n__all__ = ['f', 'C', 'np', 'b', 'gone']\n"
+    src += "def f():\n    pass\nclass C:\n    pass\n"
+    assert _all_problems(ast.parse(src), "analysis/p.py") == [
+        "analysis/p.py: __all__ names 'gone', which it does not define"
+    ]
+    lazy = "__exports__ = {'knee_flexion': 'flexion', 'nowhere': 'flexion'}\n"
+    lazy += "__all__ = sorted(__exports__)\n"
+    assert _all_problems(ast.parse(lazy), "analysis/core/__init__.py") == [
+        "analysis/core/__init__.py: __exports__ names 'nowhere', not defined in flexion"
+    ]
+    assert _all_problems(ast.parse("__all__ = names()\n"), "analysis/p.py") == [
+        "analysis/p.py: __all__ is not a literal list"
+    ]
+
+
+def test_every_module_has_a_true_all():
+    problems = [p for path in _sources() for p in _all_problems(_tree(path), _rel(path))]
+    assert problems == [], "\n".join(problems)
+
+
+def test_io_imports_only_what_its_docstring_says():
+    """analysis/io/__init__.py: of the rest of analysis, io imports errors, files, params and
+    core.sensors only."""
+    allowed = ("analysis.errors", "analysis.files", "analysis.params", "analysis.core.sensors")
+    seen = set()
+    for path in sorted((ROOT / "analysis" / "io").rglob("*.py")):
+        rel = _rel(path)
+        for node in import_nodes(_tree(path)):
+            if isinstance(node, ast.Import):
+                mods = [a.name for a in node.names]
+            else:
+                mods = [absolute_module(node, module_name(rel), rel.endswith("__init__.py"))]
+            seen |= {
+                m for m in mods if m.startswith("analysis") and not m.startswith("analysis.io")
+            }
+    bad = {m for m in seen if not any(m == a or m.startswith(a + ".") for a in allowed)}
+    assert seen and not bad, sorted(bad)

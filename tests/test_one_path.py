@@ -42,7 +42,12 @@ def trial(tmp_path_factory):
     man = tmp / "data-manifest.csv"
     params = gen.load_params(PARAMS_DIR / "cohort.yaml")
     gen.generate_cohort(
-        params, tmp / "synthetic", man, [SUBJECT], [TRIAL], jobs=1, progress=False, root=ROOT
+        params,
+        tmp / "synthetic",
+        man,
+        [SUBJECT],
+        [TRIAL],
+        run=gen.GenerateRun(jobs=1, progress=False, root=ROOT),
     )
     sp = load_subject_params(PARAMS_DIR / "subjects" / f"{SUBJECT}.yaml")
     sp["trials"] = [TRIAL]

@@ -7,3 +7,5 @@ soft-tissue artefact): ``world.py`` (public API), ``anthropometry.py``, ``tug.py
 ``fusion.py``, ``faults.py``; one recording in memory: ``recording.py``; files, manifest and
 the command line (``python -m analysis.cohort``): ``generate.py``.
 """
+
+__all__ = []

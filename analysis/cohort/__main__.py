@@ -15,9 +15,17 @@ import argparse
 import sys
 import time
 
-from analysis.cohort.generate import DEFAULT_OUT, DEFAULT_PARAMS, generate_cohort, load_params
+from analysis.cohort.generate import (
+    DEFAULT_OUT,
+    DEFAULT_PARAMS,
+    GenerateRun,
+    generate_cohort,
+    load_params,
+)
 from analysis.errors import InputError, exit_status
 from analysis.layout import MANIFEST_PATH
+
+__all__ = ["main"]
 
 
 def _parse_list(text: str, where: str, conv):
@@ -55,8 +63,7 @@ def main(argv: list[str] | None = None) -> int:
             args.manifest,
             subjects,
             trials,
-            jobs=args.jobs,
-            progress=not args.no_progress,
+            run=GenerateRun(jobs=args.jobs, progress=not args.no_progress),
         )
         dt = time.perf_counter() - t0
         print(

@@ -12,6 +12,8 @@ import numpy as np
 
 from analysis.errors import InputError
 
+__all__ = ["draw_anthropometry", "hip_centre_in_pelvis"]
+
 
 def _by_sex(table: dict, sex: str, name: str) -> float:
     try:

@@ -18,6 +18,19 @@ from scipy.spatial.transform import Rotation
 
 from analysis.cohort.tug import MotionPlan, sagittal_chain, smooth_noise
 
+__all__ = [
+    "SEGMENTS",
+    "qmul",
+    "rmul",
+    "qaxis",
+    "side_sign",
+    "knee_coupling",
+    "build_chain",
+    "knee_jcs_deg",
+    "anatomical_offsets",
+    "anatomical_markers",
+]
+
 SEGMENTS = ("pelvis", "thigh_R", "shank_R", "foot_R", "thigh_L", "shank_L", "foot_L")
 _B = Rotation.from_euler("x", 90.0, degrees=True)  # pelvis (ISB) -> lab at zero yaw
 
@@ -225,15 +238,18 @@ def anatomical_markers(
     out = {}
     for seg in dict.fromkeys(offs[n][0] for n in names):
         idx = [i for i, n in enumerate(names) if offs[n][0] == seg]
-        out.update(_segment_markers(sub, seg, idx, names, offs, chain, mp, drivers, noise, rng,
-                                    switches))  # fmt: skip
+        ctx = (names, offs, chain, mp, drivers, noise)
+        out.update(_segment_markers(sub, seg, idx, ctx, rng, switches))
     out["HEAD"] = _head_marker(sub, plan, chain, mp, rng, switches)
     return out
 
 
-def _segment_markers(sub, seg, idx, names, offs, chain, mp, drivers, noise, rng, switches):
+def _segment_markers(sub, seg, idx, ctx, rng, switches):
     """The anatomical markers of one segment (lab, m): nominal offset + palpation error, then
-    skin noise and flexion-coupled skin sliding (one random sliding direction per marker)."""
+    skin noise and flexion-coupled skin sliding (one random sliding direction per marker);
+    ``ctx = (names, offsets, chain, marker parameters, sliding drivers, skin noise)``, the same
+    for every segment."""
+    names, offs, chain, mp, drivers, noise = ctx
     kk = chain["bone_origin_m"][seg].shape[0]
     skin = switches["skin_markers"]
     m = len(idx)

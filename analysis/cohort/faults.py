@@ -23,6 +23,15 @@ from __future__ import annotations
 
 import numpy as np
 
+__all__ = [
+    "MISSING_KINDS",
+    "DIVERGE_KINDS",
+    "draw_faults",
+    "describe",
+    "apply_physical_fault",
+    "apply_file_fault",
+]
+
 MISSING_KINDS = ("sensor_missing", "stops_mid_trial", "dropout", "file_absent")
 DIVERGE_KINDS = ("knock_bias_step", "magnetised_object")
 

@@ -21,6 +21,8 @@ from __future__ import annotations
 import numpy as np
 import vqf
 
+__all__ = ["onboard_orientation"]
+
 
 def onboard_orientation(
     gyro_rad_s: np.ndarray,

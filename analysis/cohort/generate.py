@@ -64,7 +64,14 @@ ANALYSED_TRIALS = list(range(6, 16))
 #: the command line's defaults: the repository's parameters file and the cohort's build folder
 DEFAULT_PARAMS = params_path("cohort")
 DEFAULT_OUT = cohort_dir(BUILD_DIR)
-__all__ = ["PELVIS", "PLACEMENTS", "instrument_seed", "generate_cohort", "generate_trial"]
+__all__ = [
+    "PELVIS",
+    "PLACEMENTS",
+    "instrument_seed",
+    "GenerateRun",
+    "generate_cohort",
+    "generate_trial",
+]
 
 # --- parameters -----------------------------------------------------------------------
 
@@ -273,26 +280,37 @@ def _csv_text(columns: list[str], rows: list[dict], header: str = "") -> str:
     return buf.getvalue()
 
 
+@dataclass(frozen=True)
+class GenerateRun:
+    """How :func:`generate_cohort` runs: ``jobs`` worker processes (None: the parameters'
+    ``jobs``), ``progress`` lines, ``root`` against which a relative world parameters file
+    resolves (default: the repository root), ``static=False`` skips the static trials (quick
+    tests only). None of them changes a file written."""
+
+    jobs: int | None = None
+    progress: bool = True
+    root: str | Path = ROOT
+    static: bool = True
+
+
 def generate_cohort(
     params: dict,
     out: str | Path = DEFAULT_OUT,
     manifest: str | Path | None = MANIFEST_PATH,
     subjects: list[str] | None = None,
     trials: list[int] | None = None,
-    jobs: int | None = None,
-    progress: bool = True,
-    root: str | Path = ROOT,
-    static: bool = True,
+    run: GenerateRun = GenerateRun(),
 ) -> dict:
     """Generate the cohort (paper 3.1–3.3) into ``out``; returns a summary dict.
 
     ``subjects`` / ``trials`` restrict the run (the static trial is included whenever a
     subject is); files of the trials generated are identical to the full run's.
     ``manifest`` (None: none) lists every file written, paths relative to the manifest
-    folder's parent (absolute if outside it). ``root`` resolves relative paths of the world
-    parameters file (default: the repository root). ``static=False`` skips the static trials
-    (quick tests only).
+    folder's parent (absolute if outside it). ``run`` (:class:`GenerateRun`): workers,
+    progress lines, the root of a relative world parameters file, whether the static trials
+    are written.
     """
+    jobs, progress, root, static = run.jobs, run.progress, run.root, run.static
 
     all_subjects = subject_ids(params["subjects"])
     subjects = list(subjects or all_subjects)

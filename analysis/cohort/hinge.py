@@ -15,6 +15,8 @@ from scipy.spatial.transform import Rotation
 
 from analysis.core.kinematics.segments import PairedSegments
 
+__all__ = ["HingeTrial", "gait_like_flexion_deg", "hinge_trial"]
+
 
 @dataclass
 class HingeTrial:

@@ -35,6 +35,24 @@ import numpy as np
 from scipy.signal import butter, sosfiltfilt
 from scipy.spatial.transform import Rotation
 
+__all__ = [
+    "G_LAB_M_S2",
+    "STANDARD_GRAVITY_M_S2",
+    "body_angular_velocity_rad_s",
+    "second_derivative",
+    "ideal_signals",
+    "antialias",
+    "resample",
+    "sample_times_s",
+    "SensorErrors",
+    "draw_sensor_errors",
+    "add_sensor_errors",
+    "full_scale",
+    "saturate_and_quantise",
+    "extend_pose",
+    "simulate_raw",
+]
+
 G_LAB_M_S2 = np.array([0.0, 0.0, -9.81])
 STANDARD_GRAVITY_M_S2 = 9.80665
 

@@ -20,6 +20,18 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+__all__ = [
+    "MU0_OVER_4PI_UT_M3_PER_AM2",
+    "RoomField",
+    "earth_field_ut",
+    "dipole_field_ut",
+    "FAR_FIELD_STRIDE",
+    "field_at",
+    "field_along_path",
+    "steel_grid",
+    "build_room",
+]
+
 MU0_OVER_4PI_UT_M3_PER_AM2 = 0.1  # 1e-7 T m / A expressed in µT·m³/(A·m²)
 
 

@@ -30,6 +30,19 @@ from analysis.cohort import faults as faults_mod
 from analysis.cohort import fusion, imu, magfield, vicon, world
 from analysis.cohort.world import STREAMS
 
+__all__ = [
+    "PLACEMENTS",
+    "PELVIS",
+    "instrument_seed",
+    "Recording",
+    "sensor_fixed_errors",
+    "session_biases",
+    "sensor_errors",
+    "onboard_error_p95_deg",
+    "TrialOverrides",
+    "simulate_recording",
+]
+
 PLACEMENTS = ("thigh", "shank")
 PELVIS = ("RASI", "LASI", "RPSI", "LPSI")
 
@@ -189,8 +202,10 @@ def _warmup(raw: dict, err, ip: dict, rate: float, rng_pre, fault, plc: str) -> 
     return imu.saturate_and_quantise(meas, ip)
 
 
-def _sensor(rec, params, j, plc, clk, room, rng_i, rng_pre, fault) -> None:
-    """Simulate Opal j on housing ``plc``: raw physics, errors, fault, onboard filter."""
+def _sensor(rec, params, j, plc, clk, room, rngs, fault) -> None:
+    """Simulate Opal j on housing ``plc``: raw physics, errors, fault, onboard filter;
+    ``rngs`` the sensors' error stream and their warm-up stream."""
+    rng_i, rng_pre = rngs
     ip, m = params["imu"], rec.motion
     t_s, fs, t_imu, rate = np.asarray(m.t_s, dtype=float), float(m.fs_hz), clk["t_imu"], clk["rate"]
     tt, rot, org = imu.extend_pose(
@@ -244,6 +259,21 @@ def onboard_error_p95_deg(quat_wxyz, t_pose_s, rot, t_imu_s, vicon_end_s, north_
     return f"{np.percentile(err, 95):.2f}"
 
 
+@dataclass(frozen=True)
+class TrialOverrides:
+    """What :func:`simulate_recording` uses instead of its defaults (the factorial design sets
+    them): ``spec`` / ``placement`` a subject or a placement instead of the drawn ones;
+    ``kind`` the motion (default "static" for trial 0, "tug" otherwise); ``sync`` "trigger" /
+    "xcorr" (default from ``vicon.trigger_subjects``); ``with_imu`` simulate the Opals
+    (default: TUG trials, and the static trial when ``imu.static_recording`` is true)."""
+
+    spec: object = None
+    placement: object = None
+    kind: str | None = None
+    sync: str | None = None
+    with_imu: bool | None = None
+
+
 def simulate_recording(
     params: dict,
     world_params: dict,
@@ -251,23 +281,18 @@ def simulate_recording(
     trial: int,
     *,
     fault: dict | None = None,
-    spec=None,
-    placement=None,
-    kind: str | None = None,
-    sync: str | None = None,
-    with_imu: bool | None = None,
+    overrides: TrialOverrides = TrialOverrides(),
 ) -> Recording:
     """Simulate one trial (0 = static) in memory (paper sec. 3.2-3.3): world, Vicon, clocks,
     the two Opals with their onboard orientation, and the generator's truth.
 
     ``params`` / ``world_params``: params/cohort.yaml and its world file (the world's seed
     replaced by ``params["seed"]``). ``fault``: the trial's injected fault (None: clean).
-    ``spec`` / ``placement``: a subject or a placement to use instead of the drawn ones (the
-    factorial design sets them); ``kind``: the motion (default "static" for trial 0, "tug"
-    otherwise); ``sync``: "trigger" / "xcorr" (default from ``vicon.trigger_subjects``);
-    ``with_imu``: simulate the Opals (default: TUG trials, and the static trial when
-    ``imu.static_recording`` is true). The random streams do not depend on these overrides.
+    ``overrides`` (:class:`TrialOverrides`): subject, placement, motion, clock pairing and
+    whether to simulate the Opals. The random streams do not depend on these overrides.
     """
+    o = overrides
+    spec, placement, kind, sync, with_imu = o.spec, o.placement, o.kind, o.sync, o.with_imu
     wp = world_params
     vp, ip = params["vicon"], params["imu"]
     kind = kind or ("static" if trial == 0 else "tug")
@@ -292,9 +317,9 @@ def simulate_recording(
         return rec
     clk = _clock(rec, ip, rng_c)
     room = _room(rec, params)
-    rng_i, rng_pre = np.random.default_rng(ss_imu), np.random.default_rng(ss_pre)
+    rngs = np.random.default_rng(ss_imu), np.random.default_rng(ss_pre)
     for j, plc in enumerate(PLACEMENTS):
-        _sensor(rec, params, j, plc, clk, room, rng_i, rng_pre, fault)
+        _sensor(rec, params, j, plc, clk, room, rngs, fault)
     if rec.trigger_s is not None:
         trig_us = int(round(clk["start_us"] + (rec.trigger_s + clk["lead"]) * clk["scale"] * 1e6))
         rec.annotations.append((trig_us, int(ip["sensor_ids"][0]), "Trigger"))

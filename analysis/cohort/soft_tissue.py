@@ -32,6 +32,8 @@ from scipy.spatial.transform import Rotation
 from analysis.cohort.body import qaxis, qmul, rmul
 from analysis.cohort.tug import smooth_noise
 
+__all__ = ["circ_normal", "nominal_housing", "housing_sta"]
+
 
 def circ_normal(alpha_deg: float, side_sign: float) -> np.ndarray:
     """Unit skin normal in the ISB segment frame at circumferential angle alpha (eq. 5)."""

@@ -19,6 +19,20 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 from scipy.sparse import csr_matrix
 
+__all__ = [
+    "minjerk",
+    "bell",
+    "skewed_bell",
+    "smooth_noise",
+    "periodic_wave",
+    "eval_periodic",
+    "cumtrapz0",
+    "MotionPlan",
+    "sagittal_chain",
+    "KINDS",
+    "plan_trial",
+]
+
 
 # ----------------------------------------------------------------------------- primitives
 def minjerk(v: np.ndarray) -> np.ndarray:
@@ -509,7 +523,10 @@ def _heel_strikes(t: np.ndarray, phase: np.ndarray, e: np.ndarray) -> np.ndarray
     return t[idx[e[idx] > 0.3]]
 
 
-def _assemble(b, t, joints, sts, pelvis, path, phase, quad, events, windows) -> MotionPlan:
+def _assemble(b, t, joints, sts, pelvis, path, gait, labels) -> MotionPlan:
+    """The :class:`MotionPlan` of one motion; ``gait = (phase, quad)`` (stride phase, quadriceps
+    activity) and ``labels = (events, windows)``."""
+    (phase, quad), (events, windows) = gait, labels
     xy, z, tilt, obl, prot = pelvis
     return MotionPlan(
         t_s=t,
@@ -563,7 +580,7 @@ def _tug_plan(b: _Body, rng: np.random.Generator, params: dict, trial: int) -> M
         "sit": (tm["t_s0"], tm["t_s0"] + dr["t_sit"]),
         "walk": (tm["t_g0"] + dr["t_acc"], tm["t_d0"]),
     }
-    return _assemble(b, t, joints, sts, pelvis, path, phase, quad, events, windows)
+    return _assemble(b, t, joints, sts, pelvis, path, (phase, quad), (events, windows))
 
 
 # ----------------------------------------------------------------------------- other motions
@@ -602,7 +619,7 @@ def _walk_plan(b: _Body, rng: np.random.Generator, params: dict, trial: int) -> 
     events = {**_no_events(), "heel_strike_s": _heel_strikes(t, phase[b.inst], e),
               "heel_strike_contra_s": _heel_strikes(t, phase[b.contra], e)}  # fmt: skip
     windows = {"walk": (t_stand0 + t_acc, t_d0), "task": (t_stand0, t_d0 + t_dec)}
-    return _assemble(b, t, joints, sts, pelvis, path, phase, quad, events, windows)
+    return _assemble(b, t, joints, sts, pelvis, path, (phase, quad), (events, windows))
 
 
 def _sts_test_plan(b: _Body, rng: np.random.Generator, params: dict) -> MotionPlan:
@@ -651,7 +668,7 @@ def _sts_test_plan(b: _Body, rng: np.random.Generator, params: dict) -> MotionPl
         "sit": (reps[-1]["t_s0"], reps[-1]["t_s0"] + reps[-1]["t_sit"]),
         "task": (reps[0]["t0"], reps[-1]["t_s0"] + reps[-1]["t_sit"]),
     }
-    return _assemble(b, t, joints, sts, pelvis, path, phase, quad, events, windows)
+    return _assemble(b, t, joints, sts, pelvis, path, (phase, quad), (events, windows))
 
 
 #: motion kinds of :func:`plan_trial` (``static`` is the 2 s calibration trial)

@@ -19,6 +19,8 @@ import numpy as np
 
 from analysis.cohort.tug import smooth_noise
 
+__all__ = ["frame_times_s", "sample_markers", "add_noise_and_gaps", "trigger_channel"]
+
 
 def frame_times_s(t_s: np.ndarray, rate_hz: float) -> np.ndarray:
     """Vicon frame instants (s, lab clock) within the motion's span: 0, 1/rate, … ≤ t_s[-1]."""

@@ -7,3 +7,5 @@ cells on Dask (a LocalCluster or an existing scheduler) into a resumable Parquet
 ``analysis`` fits the ANOVA and the paper's mixed-model form and builds the error surfaces.
 Command line: ``python -m analysis.factorial``.
 """
+
+__all__ = []

@@ -26,6 +26,8 @@ from analysis.factorial.design import load_design
 from analysis.factorial.engine import read_dataset, run_design
 from analysis.layout import BUILD_DIR, factorial_dir, params_path, repository_path
 
+__all__ = ["load_cohort", "main"]
+
 
 def load_cohort(path: str | Path) -> tuple[dict, dict]:
     """The cohort's instrument parameters and its world parameters (world seed replaced by the

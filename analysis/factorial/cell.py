@@ -35,7 +35,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from analysis.cohort import world
-from analysis.cohort.recording import Recording, simulate_recording
+from analysis.cohort.recording import Recording, TrialOverrides, simulate_recording
 from analysis.core.circumferential import axis_error_deg, trial_circumferential
 from analysis.core.estimate import flexion_from_imus, flexion_from_triads
 from analysis.core.kinematics.filtering import fill_gaps, filter_markers
@@ -247,8 +247,8 @@ def run_cell(cell: Cell, design: Design, cohort: dict, world_params: dict) -> li
     the simulated IMU, then the measured IMUs with each orientation source of the design."""
     p, wp = configure(cell, design, cohort, world_params)
     subject, spec, plc = _subject_and_placement(cell, design, wp, world_params)
-    rec = simulate_recording(p, wp, subject, design.trial, spec=spec, placement=plc,
-                             kind=str(cell.level("motion")), sync="xcorr", with_imu=True)  # fmt: skip
+    overrides = TrialOverrides(spec, plc, str(cell.level("motion")), "xcorr", with_imu=True)
+    rec = simulate_recording(p, wp, subject, design.trial, overrides=overrides)
     t0, t1 = trial_bounds_s(rec)
     frames = np.flatnonzero((rec.t_frames_s >= t0) & (rec.t_frames_s <= t1))
     t_frames = rec.t_frames_s[frames]

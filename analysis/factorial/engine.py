@@ -256,8 +256,10 @@ def run_design(
                 summary["n_computed"] += 1
                 bar.update()
         else:
-            summary["workers"] = _run_dask(design, todo, by_index, out_dir, cohort, world_params,
-                                           scheduler, jobs, bar, summary)  # fmt: skip
+            inputs = (design, cohort, world_params)
+            summary["workers"] = _run_dask(
+                inputs, todo, by_index, out_dir, (scheduler, jobs), bar, summary
+            )
     finally:
         bar.close()
         summary["wall_s"] = time.perf_counter() - t0
@@ -274,9 +276,13 @@ def _result(fut, address: str | None):
         raise InputError(address, f"{exc}; {_INSTALL} at this commit") from None
 
 
-def _run_dask(design, todo, by_index, out_dir, cohort, world_params, scheduler, jobs, bar, summary):
+def _run_dask(inputs, todo, by_index, out_dir, cluster_spec, bar, summary):
+    """The cells ``todo`` on a Dask cluster; ``inputs = (design, cohort, world_params)`` sent
+    to every worker once, ``cluster_spec = (scheduler, jobs)``. Returns the number of workers."""
     from distributed import as_completed
 
+    design, cohort, world_params = inputs
+    scheduler, jobs = cluster_spec
     client, cluster = _client(scheduler, jobs)
     try:
         code = None  # a LocalCluster imports the very files this process reads

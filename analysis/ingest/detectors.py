@@ -20,6 +20,23 @@ import numpy as np
 from analysis.core.kinematics.filtering import PAPER_LOWPASS_HZ
 from analysis.core.kinematics.rotations import body_angular_velocity, quat_wxyz_to_matrix
 
+__all__ = [
+    "G_M_S2",
+    "DEFAULT_PARAMS",
+    "CATEGORIES",
+    "trial_bounds",
+    "quasi_static_mask",
+    "tilt_inconsistency",
+    "quat_gyro_inconsistency",
+    "hinge_axis_drift",
+    "mounting_from_rates",
+    "earth_from_lab_series",
+    "triad_reference_check",
+    "timestamp_problem",
+    "saturation_problem",
+    "coverage_problem",
+]
+
 G_M_S2 = 9.80665
 
 

@@ -20,6 +20,8 @@ from analysis.core.kinematics.filtering import GAP_COLUMNS
 from analysis.errors import InputError
 from analysis.files import atomic_path, check_input_file
 
+__all__ = ["IngestedTrial", "write_ingested", "read_ingested"]
+
 
 @dataclass
 class IngestedTrial:

@@ -74,6 +74,8 @@ from analysis.io.manifest import (
 )
 from analysis.io.markers import read_markers
 
+__all__ = ["ingest_markers", "ingest_trial", "ingest_subject", "accounting"]
+
 
 def _params(params: dict | None) -> dict:
     p = copy.deepcopy(DEFAULT_PARAMS)

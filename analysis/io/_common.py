@@ -20,6 +20,25 @@ import numpy as np
 from analysis.errors import InputError
 from analysis.files import check_input_file
 
+__all__ = [
+    "ReadWarning",
+    "read_note",
+    "unique_labels",
+    "MarkerData",
+    "UNIT_TO_MM",
+    "check_writer_inputs",
+    "STANDARD_GRAVITY_M_S2",
+    "NOMINAL_EARTH_FIELD_UT",
+    "IMU_UNITS",
+    "IMU_QUANTITY",
+    "imu_unit_factor",
+    "SensorKey",
+    "resolve_sensor",
+    "read_text",
+    "NA_VALUES",
+    "parse_numeric_rows",
+]
+
 #: at most this many labels are listed in a "marker not found" message
 _MAX_LISTED = 40
 #: a label renamed by :func:`unique_labels`: ``<label>#<k>`` or ``<label>#col<k>``

@@ -50,6 +50,7 @@ from __future__ import annotations
 
 import io
 import warnings
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -65,7 +66,7 @@ from analysis.io._common import (
     unique_labels,
 )
 
-__all__ = ["read_trc", "write_trc"]
+__all__ = ["TrcFormat", "read_trc", "write_trc"]
 
 _HEADER_KEYS = (
     "DataRate",
@@ -289,26 +290,36 @@ def _notes(
         )
 
 
+@dataclass(frozen=True)
+class TrcFormat:
+    """The layout :func:`write_trc` prints: coordinates in ``units`` (m/cm/mm); coordinates and
+    time with ``decimals`` decimals (fixed format); a missing coordinate (NaN) as ``missing``:
+    ``"NaN"`` (default: OpenSim 4.6 reads it as a missing marker but refuses rows that end in
+    empty fields) or ``""`` (empty fields, as motion-capture exports write them); frames
+    numbered from ``first_frame``."""
+
+    units: str = "mm"
+    decimals: int = 6
+    missing: str = "NaN"
+    first_frame: int = 1
+
+
 def write_trc(
     path: str | Path,
     labels: list[str],
     points_mm: np.ndarray,
     rate_hz: float,
-    units: str = "mm",
+    *,
     start_time_s: float = 0.0,
-    first_frame: int = 1,
-    decimals: int = 6,
-    missing: str = "NaN",
+    fmt: TrcFormat = TrcFormat(),
 ) -> Path:
     """Write markers to an OpenSim TRC file, deterministically and atomically.
 
-    ``points_mm`` (N, M, 3) in millimetres, converted to ``units`` (m/cm/mm). Time =
-    ``start_time_s + k / rate_hz``; coordinates and time are printed with ``decimals``
-    decimals (fixed format). A missing coordinate (NaN) is written as ``missing``: ``"NaN"``
-    (default: OpenSim 4.6 reads it as a missing marker but refuses rows that end in empty
-    fields) or ``""`` (empty fields, as motion-capture exports write them). Frames are
-    numbered from ``first_frame``. Returns the path written.
+    ``points_mm`` (N, M, 3) in millimetres, converted to ``fmt.units`` (m/cm/mm). Time =
+    ``start_time_s + k / rate_hz``; the rest of the layout is ``fmt`` (:class:`TrcFormat`).
+    Returns the path written.
     """
+    units, first_frame, decimals, missing = fmt.units, fmt.first_frame, fmt.decimals, fmt.missing
     target = Path(path)
     units, labels, pts = check_writer_inputs(target, labels, points_mm, rate_hz, units)
     if any(("\t" in s or not s.strip()) for s in labels):

@@ -22,6 +22,8 @@ from analysis.opensim.ik import ik_trial
 from analysis.opensim.runtime import DEFAULT_PARAMS_PATH, load_params
 from analysis.opensim.scale import scale_subject
 
+__all__ = ["main"]
+
 
 def _command(args) -> None:
     """The body of :func:`main` (``scale`` or ``ik``)."""

@@ -56,6 +56,8 @@ from analysis.opensim.runtime import (
     opensim_log,
 )
 
+__all__ = ["IKResult", "IkSettings", "run_ik", "read_ik_outputs", "lowpass_for_ik", "ik_trial"]
+
 
 @dataclass
 class IKResult:
@@ -124,57 +126,54 @@ def _task_set(
     return ts
 
 
+@dataclass(frozen=True)
+class IkSettings:
+    """What :func:`run_ik` solves: the tasks from ``task_set_xml`` (an ``IKTaskSet`` file) or
+    ``marker_weights`` {marker: weight} (exactly one must be given); ``start_s``/``end_s``
+    bound the solve (default: the whole file); the tool's ``accuracy`` and
+    ``constraint_weight``."""
+
+    marker_weights: dict[str, float] | None = None
+    task_set_xml: str | Path | None = None
+    start_s: float | None = None
+    end_s: float | None = None
+    accuracy: float = 1e-5
+    constraint_weight: float = math.inf
+
+
+def _stem(out_mot: Path) -> str:
+    return out_mot.name[:-4] if out_mot.name.endswith((".mot", ".sto")) else out_mot.name
+
+
 def run_ik(
     model_path: str | Path,
     trc_path: str | Path,
     out_mot: str | Path,
+    settings: IkSettings,
     *,
-    marker_weights: dict[str, float] | None = None,
-    task_set_xml: str | Path | None = None,
-    start_s: float | None = None,
-    end_s: float | None = None,
-    accuracy: float = 1e-5,
-    constraint_weight: float = math.inf,
     log_path: str | Path | None = None,
     log_level: str = "Warn",
 ) -> IKResult:
     """Run OpenSim's InverseKinematicsTool on a model and a TRC (paper section 3.3).
 
-    ``trc_path`` must already be in the model's frame (OpenSim: Y up). Tasks come from
-    ``task_set_xml`` (an ``IKTaskSet`` file) or ``marker_weights`` {marker: weight};
-    exactly one must be given. ``start_s``/``end_s`` bound the solve (default: the whole
-    file). Writes ``out_mot`` (coordinates, degrees) and ``<out stem>_marker_errors.sto``
+    ``trc_path`` must already be in the model's frame (OpenSim: Y up). ``settings``
+    (:class:`IkSettings`): the tasks, the time window, the tool's accuracy. Writes ``out_mot`` (coordinates, degrees) and ``<out stem>_marker_errors.sto``
     (the tool's per-frame total squared, RMS and max marker error, metres). Returns an
     :class:`IKResult`. InputError for a missing file or a window outside the data.
     """
     osim = import_opensim()
 
-    if (marker_weights is None) == (task_set_xml is None):
+    if (settings.marker_weights is None) == (settings.task_set_xml is None):
         raise InputError("run_ik", "give exactly one of marker_weights or task_set_xml")
     model_path, trc_path, out_mot = Path(model_path), Path(trc_path), Path(out_mot)
     for p in (model_path, trc_path):
         if not p.is_file():
             raise InputError(p, "file not found")
     out_mot.parent.mkdir(parents=True, exist_ok=True)
-    stem = out_mot.name[:-4] if out_mot.name.endswith((".mot", ".sto")) else out_mot.name
-    errors_path = out_mot.with_name(stem + "_marker_errors.sto")
+    errors_path = out_mot.with_name(_stem(out_mot) + "_marker_errors.sto")
     try:
         with opensim_log(log_path, log_level):
-            return _run_ik(
-                osim,
-                model_path,
-                trc_path,
-                out_mot,
-                stem,
-                errors_path,
-                marker_weights,
-                task_set_xml,
-                start_s,
-                end_s,
-                accuracy,
-                constraint_weight,
-                log_path,
-            )
+            return _run_ik(osim, model_path, trc_path, out_mot, errors_path, settings, log_path)
     except RuntimeError as e:  # OpenSim's C++ exceptions: unreadable model / TRC, ...
         msg = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
         raise InputError(
@@ -182,22 +181,9 @@ def run_ik(
         ) from None
 
 
-def _run_ik(
-    osim,
-    model_path,
-    trc_path,
-    out_mot,
-    stem,
-    errors_path,
-    marker_weights,
-    task_set_xml,
-    start_s,
-    end_s,
-    accuracy,
-    constraint_weight,
-    log_path,
-):
+def _run_ik(osim, model_path, trc_path, out_mot, errors_path, settings: IkSettings, log_path):
     """Body of :func:`run_ik`, called with OpenSim's log redirected."""
+    stem, start_s, end_s = _stem(out_mot), settings.start_s, settings.end_s
     table = osim.TimeSeriesTableVec3(str(trc_path))
     times = np.array(table.getIndependentColumn())
     data_labels = list(table.getColumnLabels())
@@ -212,7 +198,7 @@ def _run_ik(
         )
     model = osim.Model(str(model_path))
     model.initSystem()
-    ts = _task_set(osim, marker_weights, task_set_xml)
+    ts = _task_set(osim, settings.marker_weights, settings.task_set_xml)
     ik = osim.InverseKinematicsTool()
     ik.setName(stem.replace(".", "_"))  # OpenSim treats a dot in the tool name as an extension
     ik.setModel(model)
@@ -220,8 +206,8 @@ def _run_ik(
     ik.set_IKTaskSet(ts)
     ik.setStartTime(s)
     ik.setEndTime(e)
-    ik.set_accuracy(float(accuracy))
-    ik.set_constraint_weight(float(constraint_weight))
+    ik.set_accuracy(float(settings.accuracy))
+    ik.set_constraint_weight(float(settings.constraint_weight))
     ik.set_report_errors(True)
     ik.setResultsDir(str(out_mot.parent))
     produced = out_mot.parent / f"{stem.replace('.', '_')}_ik_marker_errors.sto"
@@ -347,16 +333,13 @@ def ik_trial(
         md.rate_hz,
         start_time_s=md.start_time_s,
     )
-    res = run_ik(
-        model_path,
-        trc,
-        out_mot,
+    settings = IkSettings(
         marker_weights={m: weights[m] for m in required},
         start_s=s,
         end_s=e,
         accuracy=float(prm["ik"].get("accuracy", 1e-5)),
         constraint_weight=float(prm["ik"].get("constraint_weight", math.inf)),
-        log_path=log_path,
     )
+    res = run_ik(model_path, trc, out_mot, settings, log_path=log_path)
     res.dropped_markers = sorted(set(md.labels) - set(labels))
     return res

@@ -19,6 +19,8 @@ from analysis.errors import InputError
 from analysis.layout import PARAMS_DIR
 from analysis.params import load_params_file
 
+__all__ = ["DEFAULT_PARAMS_PATH", "DEFAULT_LOG", "import_opensim", "load_params", "opensim_log"]
+
 DEFAULT_PARAMS_PATH = PARAMS_DIR / "opensim.yaml"
 
 

@@ -35,10 +35,12 @@ from analysis.io.trc import write_trc
 from analysis.opensim.model import build_generic_model, lab_to_osim, model_marker_names
 from analysis.opensim.runtime import DEFAULT_LOG, import_opensim, load_params, opensim_log
 
+__all__ = ["scale_subject"]
 
-def _scale_setup_xml(
-    subject, generic, static_trc, t_range, mass_kg, prm, weights, coord_tasks, out
-) -> str:
+
+def _scale_setup_xml(subject, generic, static_trc, t_range, mass_kg, prm, tasks, out) -> str:
+    """The ScaleTool setup; ``tasks = (marker weights, coordinate tasks)`` of MarkerPlacer."""
+    weights, coord_tasks = tasks
     meas = []
     for name, m in prm["scale"]["measurements"].items():
         pairs = "".join(
@@ -156,7 +158,7 @@ def scale_subject(
     # output paths, so everything but the generic model is named relative to ``out``.
     rel = {k: v.name for k, v in names.items()}
     setup = functools.partial(
-        _scale_setup_xml, subject, generic.resolve(), rel["static_trc"], t, mass, prm, weights, ct
+        _scale_setup_xml, subject, generic.resolve(), rel["static_trc"], t, mass, prm, (weights, ct)
     )
     atomic_write_text(names["setup"], setup(rel))  # the record: what reproduces the model
     with atomic_path(names["model"], ".osim") as tmp_model:  # the model appears on success

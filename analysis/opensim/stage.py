@@ -23,6 +23,8 @@ import pandas as pd
 from analysis.errors import InputError, exit_status
 from analysis.io.manifest import manifest_file, subject_info
 
+__all__ = ["subject_mass_kg", "ik_window", "parse_trials", "run_rule"]
+
 
 def subject_mass_kg(man: pd.DataFrame, subject: str) -> float | None:
     """Body mass (kg) from the manifest's subjects table (None when it has no ``mass_kg``)."""

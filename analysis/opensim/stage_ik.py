@@ -27,6 +27,8 @@ from analysis.opensim.ik import ik_trial
 from analysis.opensim.runtime import load_params
 from analysis.opensim.stage import ik_window, parse_trials, run_rule
 
+__all__ = ["ik", "main"]
+
 
 def ik(
     manifest: str | Path,

@@ -20,6 +20,8 @@ from analysis.opensim.runtime import load_params
 from analysis.opensim.scale import scale_subject
 from analysis.opensim.stage import run_rule, subject_mass_kg
 
+__all__ = ["scale", "main"]
+
 
 def scale(manifest: str | Path, subject: str, build_dir: str | Path) -> Path:
     """Scale the generic model for ``subject``; returns the scaled model's path."""

@@ -21,6 +21,21 @@ import pandas as pd
 from analysis.files import atomic_path, atomic_write_text
 from analysis.stats.mixed_model import predict_fixed, subject_adjusted
 
+__all__ = [
+    "placeholder_figure",
+    "figure2",
+    "figure4",
+    "term_effects",
+    "figure6",
+    "DATUM_OFFSETS",
+    "figure_datum_error",
+    "configure",
+    "save_figure",
+    "RECORD_QUANTILES",
+    "figure_record",
+    "record_json",
+]
+
 
 def placeholder_figure(text: str, size: tuple[float, float] = (10, 4)):
     """A figure that only says why it has nothing to show (e.g. a panel for a second subject

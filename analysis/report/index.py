@@ -38,6 +38,17 @@ from analysis.notebook import count_images
 from analysis.params import natural_key
 from analysis.report.examples import figure2_trial
 
+__all__ = [
+    "CITATION",
+    "notebook_title",
+    "discover",
+    "write_index",
+    "publish_notebook",
+    "publish_rendered",
+    "publish_one",
+    "main",
+]
+
 CITATION = (
     "McGrath T., Fineman R., Stirling L. (2018). An Auto-Calibrating Knee Flexion-Extension "
     "Axis Estimator Using Principal Component Analysis with Inertial Sensors. "

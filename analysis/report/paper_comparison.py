@@ -19,6 +19,20 @@ import pandas as pd
 
 from analysis.layout import PAPER_DIR
 
+__all__ = [
+    "SYNTHETIC",
+    "FILTER",
+    "PAPER_TERMS",
+    "TRUTH",
+    "DATUM_COLUMNS",
+    "NOT_IN_PAPER",
+    "DATUM_REASON",
+    "datum_rows",
+    "load_paper",
+    "TABLE1_ROWS",
+    "compare",
+]
+
 SYNTHETIC = "synthetic cohort: the generator's subjects, placements and soft-tissue model, not the study's 15 people"
 FILTER = "onboard orientation here is VQF (open source) in a simulated magnetic room, not APDM's proprietary UKF in the MIT lab"
 #: the paper's Table 2 term names -> this compendium's column names

@@ -18,6 +18,8 @@ from pathlib import Path
 from analysis.errors import exit_status
 from analysis.report.index import publish_one
 
+__all__ = ["main"]
+
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(

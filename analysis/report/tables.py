@@ -6,6 +6,8 @@ from pathlib import Path
 
 from analysis.files import atomic_path, atomic_write_text
 
+__all__ = ["write_table"]
+
 
 def write_table(
     df, stem: str | Path, *, float_format: str = "%.3f", index: bool = False

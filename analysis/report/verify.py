@@ -69,6 +69,31 @@ from analysis.layout import (
     check_dir,
 )
 
+__all__ = [
+    "RTOL",
+    "P_ATOL",
+    "ATOL",
+    "AXIS_FRACTION",
+    "NUMBER",
+    "Difference",
+    "last_digit_unit",
+    "number_tolerance",
+    "compare_number",
+    "compare_text",
+    "compare_table",
+    "compare_record",
+    "png_size",
+    "compare_markdown",
+    "compare_tables",
+    "compare_figures",
+    "compare_notebook",
+    "compare_rendered",
+    "compare_manifest",
+    "committed_outputs",
+    "report",
+    "main",
+]
+
 #: relative tolerance on a published number (largest measured cross-machine change: 7.1e-3)
 RTOL = 1e-2
 #: absolute tolerance on a p-value (largest measured change: 3.6e-4)

@@ -1,1 +1,3 @@
 """One module per stage notebook: what the notebook calls (``notebooks/NN_<stage>.ipynb``)."""
+
+__all__ = []

@@ -11,6 +11,8 @@ import pandas as pd
 
 from analysis.stages.common import TRUTH_SOURCES
 
+__all__ = ["TABLE1_COLUMNS", "TABLE1_N", "per_trial_wide", "table1"]
+
 # ------------------------------------------------------------------------------ pooled: Table 1, Figure 2
 TABLE1_COLUMNS = {
     "rmse0_simimu_deg": "RMSE0 (simIMU)",

@@ -23,6 +23,8 @@ from analysis.io.markers import read_markers
 from analysis.layout import ingest_path
 from analysis.stages.common import TRUTH_SOURCES, triad_imu
 
+__all__ = ["static_wl", "circumferential_subject"]
+
 
 # ------------------------------------------------------------------------------ circumferential stage
 def _marker_map(labels: list[str], points_mm: np.ndarray) -> dict[str, np.ndarray]:

@@ -17,6 +17,8 @@ from analysis.ingest.detectors import DEFAULT_PARAMS
 from analysis.io.manifest import manifest_file, read_manifest
 from analysis.io.markers import read_markers
 
+__all__ = ["ingest_options", "ingest_subject", "raw_head_velocity"]
+
 
 # ------------------------------------------------------------------------------ ingest stage
 def ingest_options(params: dict) -> dict:

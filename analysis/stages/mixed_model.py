@@ -11,6 +11,8 @@ import pandas as pd
 from analysis.errors import InputError
 from analysis.stats.mixed_model import backward_eliminate
 
+__all__ = ["fit_mixed_model"]
+
 
 # ------------------------------------------------------------------------------ pooled: mixed model
 def fit_mixed_model(data: pd.DataFrame, response: str, alpha_remove: float):

@@ -8,6 +8,8 @@ import pandas as pd
 
 from analysis.ingest.trial import accounting
 
+__all__ = ["accounting_table", "accounting_dict", "fig2_numbers", "fig4_numbers"]
+
 
 # ------------------------------------------------------------------------------ pooled: accounting, examples
 def accounting_table(inventory: pd.DataFrame, exclusions: pd.DataFrame) -> pd.DataFrame:

@@ -46,6 +46,18 @@ from analysis.io.markers import read_markers
 from analysis.layout import ingest_path
 from analysis.stages.common import TRUTH_SOURCES, read_truth, triad_points, truth_on
 
+__all__ = [
+    "TrialEstimate",
+    "static_recordings",
+    "estimate_simimu",
+    "imu_series",
+    "whole_recording",
+    "estimate_imu",
+    "EXTRA_DATUMS",
+    "datum_columns",
+    "pca_subject",
+]
+
 
 @dataclass
 class TrialEstimate:

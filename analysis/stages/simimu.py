@@ -9,6 +9,8 @@ import numpy as np
 from analysis.ingest.store import IngestedTrial
 from analysis.stages.common import triad_imu
 
+__all__ = ["simimu_vs_gyro"]
+
 
 # ------------------------------------------------------------------------------ simIMU sanity
 def simimu_vs_gyro(tr: IngestedTrial, params: dict) -> dict:

@@ -47,10 +47,7 @@ def _run(tmp: Path, name: str, subjects, trials, params=None, static=True):
         man,
         subjects,
         trials,
-        jobs=1,
-        progress=False,
-        root=ROOT,
-        static=static,
+        run=gen.GenerateRun(jobs=1, progress=False, root=ROOT, static=static),
     )
     return out, man
 

@@ -123,7 +123,9 @@ def test_room_field_has_the_measured_height_profile():
 
 def test_static_trial_has_an_opal_recording(tmp_path):
     out, man = tmp_path / "synthetic", tmp_path / "data-manifest.csv"
-    gen.generate_cohort(PARAMS, out, man, ["Y3"], [6], jobs=1, progress=False, root=ROOT)
+    gen.generate_cohort(
+        PARAMS, out, man, ["Y3"], [6], run=gen.GenerateRun(jobs=1, progress=False, root=ROOT)
+    )
     from analysis.io.manifest import read_manifest
     from analysis.io.opal import read_opal
 

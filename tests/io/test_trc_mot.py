@@ -12,7 +12,7 @@ import pytest
 from analysis.errors import InputError
 from analysis.io.markers import ReadWarning, read_markers
 from analysis.io.mot import read_mot, write_mot
-from analysis.io.trc import read_trc, write_trc
+from analysis.io.trc import TrcFormat, read_trc, write_trc
 from analysis.layout import ROOT
 
 REAL = ROOT.parent / "shared" / "realdata" / "opensim-moco-walk"
@@ -72,9 +72,8 @@ def test_trc_round_trip_units_and_gaps(tmp_path, units):
         ["A", "B", "C"],
         pts,
         50.0,
-        units=units,
         start_time_s=1.5,
-        first_frame=76,
+        fmt=TrcFormat(units=units, first_frame=76),
     )
     text = f.read_text().splitlines()
     assert text[2].split("\t")[4] == units
@@ -91,10 +90,17 @@ def test_trc_round_trip_units_and_gaps(tmp_path, units):
 
 @pytest.mark.parametrize("rate_hz", [60.0, 120.0, 240.0])
 def test_trc_written_with_3_decimals_reads_back_on_the_grid(tmp_path, rate_hz):
-    """write_trc(decimals=3) rounds Time too (0.017 s at 60 Hz): read back at
+    """write_trc(fmt=TrcFormat(decimals=3)) rounds Time too (0.017 s at 60 Hz): read back at
     start + k / rate, with one note giving the largest deviation of the printed times."""
     pts = _pts(n=200)
-    f = write_trc(tmp_path / "d3.trc", ["A", "B", "C"], pts, rate_hz, start_time_s=2.0, decimals=3)
+    f = write_trc(
+        tmp_path / "d3.trc",
+        ["A", "B", "C"],
+        pts,
+        rate_hz,
+        start_time_s=2.0,
+        fmt=TrcFormat(decimals=3),
+    )
     printed = np.array([float(ln.split("\t")[1]) for ln in f.read_text().splitlines()[6:]])
     with pytest.warns(ReadWarning, match=r"d3\.trc:Time: the Time column is not exactly"):
         md = read_trc(f)
@@ -106,7 +112,7 @@ def test_trc_written_with_3_decimals_reads_back_on_the_grid(tmp_path, rate_hz):
 
 def test_trc_units_honoured_on_read(tmp_path):
     pts = np.full((2, 1, 3), 1234.5)
-    f = write_trc(tmp_path / "m.trc", ["A"], pts, 100.0, units="m")
+    f = write_trc(tmp_path / "m.trc", ["A"], pts, 100.0, fmt=TrcFormat(units="m"))
     assert "\t1.234500\t" in f.read_text()
     np.testing.assert_allclose(read_trc(f).marker("A"), 1234.5)
 

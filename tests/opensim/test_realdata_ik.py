@@ -23,15 +23,13 @@ def test_walk_knee_angle_matches_reference(tmp_path):
         pytest.skip(f"real data folder absent: {REAL}")
     pytest.importorskip("opensim")
     from analysis.io.mot import read_mot
-    from analysis.opensim.ik import run_ik
+    from analysis.opensim.ik import IkSettings, run_ik
 
     res = run_ik(
         REAL / "subject_walk_scaled.osim",
         REAL / "markers_walk.trc",
         tmp_path / "walk_ik.mot",
-        task_set_xml=REAL / "ik_tasks_walk.xml",
-        start_s=0.45,
-        end_s=1.80,
+        IkSettings(task_set_xml=REAL / "ik_tasks_walk.xml", start_s=0.45, end_s=1.80),
         log_path=tmp_path / "opensim.log",
     )
     assert res.time_s[0] == pytest.approx(0.45) and res.time_s[-1] == pytest.approx(1.80)

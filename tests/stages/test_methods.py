@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from analysis.cohort.generate import fault_table, generate_cohort, load_params
+from analysis.cohort.generate import GenerateRun, fault_table, generate_cohort, load_params
 from analysis.core.estimate import flexion_from_imus
 from analysis.core.options import MethodOptions
 from analysis.ingest.store import read_ingested, write_ingested
@@ -35,9 +35,13 @@ def tiny(tmp_path_factory):
     cp = CP
     man_path = d / "data" / "manifest.csv"
     generate_cohort(
-        cp, out=d / "data", manifest=man_path, subjects=[SUBJECT], trials=[TRIAL], jobs=1,
-        progress=False, root=ROOT, static=False,
-    )  # fmt: skip
+        cp,
+        out=d / "data",
+        manifest=man_path,
+        subjects=[SUBJECT],
+        trials=[TRIAL],
+        run=GenerateRun(jobs=1, progress=False, root=ROOT, static=False),
+    )
     man = read_manifest(man_path)
     sp = {**load_subject_params(PARAMS_DIR / "subjects" / f"{SUBJECT}.yaml"), "trials": [TRIAL]}
     tr = ingest_trial(man, SUBJECT, TRIAL, ingest_options(sp))

@@ -31,6 +31,25 @@ import numpy as np
 from analysis.core.kinematics.linalg import gemv, mtm, mtv, mv, rowdot
 from analysis.errors import AxisError
 
+__all__ = [
+    "MIN_SAMPLES",
+    "MIN_RMS_SPEED_RAD_S",
+    "MIN_QUALITY",
+    "HELPER_SWITCH_DEG",
+    "PcaThresholds",
+    "relative_angular_velocity",
+    "AxisEstimate",
+    "estimate_axis",
+    "align_axis_sign",
+    "align_sign_from_dots",
+    "segment_frame",
+    "relative_segment_orientation",
+    "flexion_angle_zxy",
+    "flexion_from_axes",
+    "PcaAxes",
+    "pca_axes",
+]
+
 #: fewest finite relative-angular-velocity samples accepted for the PCA.
 MIN_SAMPLES = 20
 

@@ -30,6 +30,14 @@ from analysis.core.kinematics.linalg import gemv, mv
 from analysis.core.kinematics.rotations import skew
 from analysis.errors import AxisError
 
+__all__ = [
+    "ACC_GEOMETRY_LOWPASS_HZ",
+    "SegmentGeometry",
+    "geometry_from_poses",
+    "geometry_from_accelerometers",
+    "straight_leg_angle",
+]
+
 #: low-pass (Hz) of the accelerometer joint-position inputs (:func:`geometry_from_accelerometers`)
 ACC_GEOMETRY_LOWPASS_HZ = 6.0
 

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+__all__ = ["mv", "mtv", "gemv", "rowdot", "mtm"]
+
 
 def mv(d: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Stacked matrix-vector products ``d[k] @ v[k]`` ((N,3,3), (N,3) -> (N,3))."""

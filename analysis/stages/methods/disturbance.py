@@ -73,7 +73,7 @@ def disturbance_curve(
 
 def _disturbance_at(args) -> list[dict]:
     """One scale of :func:`disturbance_curve` (picklable task)."""
-    from analysis.cohort.generate import generate_cohort
+    from analysis.cohort.generate import GenerateRun, generate_cohort
     from analysis.ingest.trial import ingest_trial
     from analysis.io.manifest import read_manifest
     from analysis.stages.ingest import ingest_options
@@ -84,9 +84,13 @@ def _disturbance_at(args) -> list[dict]:
     with tempfile.TemporaryDirectory(prefix="methods_dist_") as d:
         data, man_path = Path(d) / "data", Path(d) / "data" / "manifest.csv"
         generate_cohort(
-            p, out=data, manifest=man_path, subjects=list(subject_params), trials=trials,
-            jobs=1, progress=False, root=root, static=False,
-        )  # fmt: skip
+            p,
+            out=data,
+            manifest=man_path,
+            subjects=list(subject_params),
+            trials=trials,
+            run=GenerateRun(jobs=1, progress=False, root=root, static=False),
+        )
         man = read_manifest(man_path)
         for subject, sp in subject_params.items():
             for trial in trials:

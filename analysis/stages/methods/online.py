@@ -39,17 +39,25 @@ ONLINE_TAU_S = 30.0
 
 
 def online_compare(
-    q_a, q_b, gyro_a, gyro_b, time_s, rate_hz, batch_flexion_deg, batch_axis_b,
-    tau_s: float = ONLINE_TAU_S, tol_deg: float = 2.0,
-) -> dict:  # fmt: skip
+    quats: tuple[np.ndarray, np.ndarray],
+    gyros: tuple[np.ndarray, np.ndarray],
+    time_s: np.ndarray,
+    rate_hz: float,
+    batch,
+    tau_s: float = ONLINE_TAU_S,
+    tol_deg: float = 2.0,
+) -> dict:
     """The online axis (:class:`OnlineAxis`) on the samples of one batch estimate.
 
     Forgetting factor 1 and ``exp(-1/(tau_s rate))``; returns for each the convergence time (s)
     to within ``tol_deg`` of the batch axis (frame B; None if never), the zero-mean RMSE (deg)
     of the online angle against the batch angle over the converged samples, and the final
-    axis difference (deg). Inputs: quaternions sensor -> global and body-frame gyroscopes of
-    both sensors on ``time_s`` (s), the batch result's flexion (deg) and frame-B axis.
+    axis difference (deg). Inputs: ``quats`` sensor -> global (thigh, shank) and ``gyros``
+    body-frame gyroscopes of both sensors on ``time_s`` (s), and the ``batch`` result
+    (:class:`analysis.core.flexion.FlexionResult`: its flexion, deg, and frame-B axis).
     """
+    (q_a, q_b), (gyro_a, gyro_b) = quats, gyros
+    batch_flexion_deg, batch_axis_b = batch.flexion_deg, batch.axis_B
     out = {}
     for name, lam in (("lam1", 1.0), ("tau", forgetting_factor(tau_s, rate_hz))):
         r = OnlineAxis(lam, sign_reference_B=batch_axis_b).update(q_a, q_b, gyro_a, gyro_b, time_s)
@@ -67,20 +75,18 @@ def online_compare(
 
 def online_trial(est, tau_s: float = ONLINE_TAU_S, tol_deg: float = 2.0) -> dict:
     """:func:`online_compare` on the samples of a measured-IMU batch estimate (``ImuFlexion``)."""
-    return online_compare(
-        est.thigh.quat_wxyz, est.shank.quat_wxyz, est.thigh.gyro_rad_s, est.shank.gyro_rad_s,
-        est.time_s, est.rate_hz, est.result.flexion_deg, est.result.axis_B, tau_s, tol_deg,
-    )  # fmt: skip
+    quats = (est.thigh.quat_wxyz, est.shank.quat_wxyz)
+    gyros = (est.thigh.gyro_rad_s, est.shank.gyro_rad_s)
+    return online_compare(quats, gyros, est.time_s, est.rate_hz, est.result, tau_s, tol_deg)
 
 
 def online_triads(est, rate_hz: float, tau_s: float = ONLINE_TAU_S, tol_deg: float = 2.0) -> dict:
     """:func:`online_compare` on the simulated IMUs of a triad batch estimate (``TriadFlexion``;
     frames with a missing marker carry no weight)."""
     t = np.arange(est.thigh.quat_wxyz.shape[0]) / float(rate_hz)
-    return online_compare(
-        est.thigh.quat_wxyz, est.shank.quat_wxyz, est.thigh.gyro_rad_s, est.shank.gyro_rad_s,
-        t, rate_hz, est.result.flexion_deg, est.result.axis_B, tau_s, tol_deg,
-    )  # fmt: skip
+    quats = (est.thigh.quat_wxyz, est.shank.quat_wxyz)
+    gyros = (est.thigh.gyro_rad_s, est.shank.gyro_rad_s)
+    return online_compare(quats, gyros, t, rate_hz, est.result, tau_s, tol_deg)
 
 
 def realdata_online(realdata_dir: str | Path, tau_s: float = ONLINE_TAU_S) -> pd.DataFrame:
@@ -111,20 +117,13 @@ def synthetic_gait_online(
     (:func:`analysis.cohort.hinge.hinge_trial`, 100 Hz, 0.5 deg/s gyroscope noise)."""
     from analysis.cohort.hinge import hinge_trial
     from analysis.core.flexion import knee_flexion
-    from analysis.core.kinematics.segments import PairedSegments
 
     h = hinge_trial(
         seed=seed, duration_s=duration_s, rate_hz=100.0, gyro_noise_rad_s=np.deg2rad(0.5)
     )
-    res = knee_flexion(
-        PairedSegments.from_quaternions(
-            h.q_thigh_wxyz, h.q_shank_wxyz, h.gyro_thigh_rad_s, h.gyro_shank_rad_s
-        )
-    )
-    out = online_compare(
-        h.q_thigh_wxyz, h.q_shank_wxyz, h.gyro_thigh_rad_s, h.gyro_shank_rad_s, h.t_s, 100.0,
-        res.flexion_deg, res.axis_B, tau_s,
-    )  # fmt: skip
+    res = knee_flexion(h.segments())
+    quats, gyros = (h.q_thigh_wxyz, h.q_shank_wxyz), (h.gyro_thigh_rad_s, h.gyro_shank_rad_s)
+    out = online_compare(quats, gyros, h.t_s, 100.0, res, tau_s)
     return {"data": "synthetic gait hinge", "leg": "", **out}
 
 

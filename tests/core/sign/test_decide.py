@@ -287,7 +287,12 @@ def other_seed_cohort(tmp_path_factory):
     subjects = list(SEED_TRIALS)
     trials = sorted({t for ts in SEED_TRIALS.values() for t in ts})
     gen.generate_cohort(
-        params, tmp / "data", man, subjects, trials, jobs=1, progress=False, root=ROOT, static=False
+        params,
+        tmp / "data",
+        man,
+        subjects,
+        trials,
+        run=gen.GenerateRun(jobs=1, progress=False, root=ROOT, static=False),
     )
     sp = {}
     for s in subjects:
