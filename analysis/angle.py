@@ -36,7 +36,7 @@ from analysis import __version__
 from analysis.core.estimate import DEFAULT_OPTIONS, flexion_from_imus, flexion_from_triads
 from analysis.core.flexion import FlexionResult
 from analysis.core.kinematics.filtering import PAPER_LOWPASS_HZ
-from analysis.core.options import MethodOptions, StaticRecording
+from analysis.core.options import MethodOptions, StaticRecording, field_name
 from analysis.core.sensors.imu import ImuSeries
 from analysis.errors import InputError
 from analysis.ingest.trial import ingest_markers
@@ -277,7 +277,7 @@ def angle_from_recording(
     lacks), then :func:`angle_from_sensors`. ``static``: a standing recording read the same
     way (same names). ``info`` also carries the sensors' IDs, labels, formats and files, the
     files' sha256 and the reading notes."""
-    why = f"--orientation {options.orientation}"
+    why = f"{field_name('orientation')} {options.orientation!r}"
     for name in (thigh, shank):
         require_signals(rec, name, why=why, **_NEEDS[options.orientation])
     a, b = rec.info[thigh], rec.info[shank]

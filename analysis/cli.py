@@ -71,7 +71,34 @@ from analysis.files import check_input_file
 from analysis.io.bids import find_motion, read_motion
 from analysis.io.markers import ReadWarning
 
-__all__ = ["main", "build_parser", "method_options"]
+__all__ = ["main", "build_parser", "method_options", "FLAGS", "flag_words"]
+
+#: the method options' fields (:func:`analysis.core.options.field_name`, how core names them
+#: in its errors and warnings) as the command line names them
+FLAGS = {
+    "MethodOptions.frame": "--frame",
+    "MethodOptions.axis": "--axis",
+    "MethodOptions.orientation": "--orientation",
+    "MethodOptions.datum": "--datum",
+    "MethodOptions.static": "--static/--static-interval",
+}
+
+
+def flag_words(text: str, static_flag: str = "--static/--static-interval") -> str:
+    """``text`` with the options' field names in the command line's words (:data:`FLAGS`;
+    ``MethodOptions.static`` as ``static_flag``, the flag that gave it).
+
+    >>> flag_words("MethodOptions.datum: 'static' needs MethodOptions.static")
+    "--datum: 'static' needs --static/--static-interval"
+    """
+    for name, flag in FLAGS.items():
+        text = text.replace(name, static_flag if name == "MethodOptions.static" else flag)
+    return text
+
+
+def _cli_error(exc: InputError, static_flag: str = "--static/--static-interval") -> InputError:
+    """A core error (naming fields) as the command line's (naming flags)."""
+    return InputError(flag_words(exc.where, static_flag), flag_words(exc.what, static_flag))
 
 
 def _triad_labels(text: str, option: str) -> list[str]:
@@ -235,6 +262,8 @@ def method_options(args: argparse.Namespace, form: str = "markers") -> MethodOpt
                 raise InputError(opt, f"only with --datum static (got --datum {args.datum})")
     if args.static is not None and args.static_interval is not None:
         raise InputError("--static/--static-interval", "give one of them, not both")
+    if args.datum == "static" and args.static is None and args.static_interval is None:
+        raise InputError("--datum static", "needs --static FILE or --static-interval T0,T1")
     static = None
     if args.static is not None:
         static = {"files": lambda t: _static_pair(t)[0], "folder": Path}.get(
@@ -246,14 +275,17 @@ def method_options(args: argparse.Namespace, form: str = "markers") -> MethodOpt
         raise InputError(
             "--orientation", "only with --imu (marker triads have their own orientation)"
         )
-    return MethodOptions(
-        frame=args.frame,
-        axis=args.axis,
-        orientation=args.orientation or "onboard",
-        datum=args.datum,
-        static=static,
-        names="cli",
-    )
+    try:
+        return MethodOptions(
+            frame=args.frame,
+            axis=args.axis,
+            orientation=args.orientation or "onboard",
+            datum=args.datum,
+            static=static,
+        )
+    except InputError as exc:
+        flag = "--static-interval" if args.static_interval is not None else "--static"
+        raise _cli_error(exc, flag) from None
 
 
 def _inputs(args: argparse.Namespace) -> str:
@@ -412,6 +444,8 @@ def _angle(args: argparse.Namespace) -> int:
             time_s, res, info = _imus(args, form, opts)
     except AxisError as e:
         raise InputError(where, f"knee axis undefined: {e}") from None
+    except InputError as e:
+        raise _cli_error(e) from None
     if args.out is not None:
         write_outputs(Path(args.out), time_s, res, info, side=args.side)
     if args.out_bids is not None:
@@ -419,7 +453,7 @@ def _angle(args: argparse.Namespace) -> int:
     for n in info.get("reading_notes", []):
         print(f"note: {n}", file=sys.stderr)
     for w in list(res.warnings) + list(info["method_options"].get("warnings", [])):
-        print(f"warning: {where}: {w}", file=sys.stderr)
+        print(f"warning: {where}: {flag_words(w)}", file=sys.stderr)
     return 0
 
 

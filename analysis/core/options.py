@@ -6,14 +6,27 @@ the knee-axis estimator (the paper's PCA, Seel et al. 2014, Olsson et al. 2020),
 source of measured IMUs (the file's onboard filter or one estimated from the raw signals,
 :mod:`analysis.core.sensors.orientation`), the absolute-angle datum (:mod:`analysis.core.datum.resolve`) and the
 standing recording or interval of the ``static`` datum (:class:`StaticRecording`, or ``(t0, t1)``
-seconds). A bad value is a one-line :class:`~analysis.errors.InputError` naming the option, as
-``options:<name>``, or as the command-line flag when the options come from the command line
-(``names="cli"``).
+seconds). A bad value is a one-line :class:`~analysis.errors.InputError` naming the field, as
+``MethodOptions.<field>`` (:func:`field_name`); the command line maps field names to its flags
+(:mod:`analysis.cli`).
+
+>>> MethodOptions(axis="seel").axis
+'seel'
+>>> MethodOptions(static=(0.5, 2.0)).static_interval_s
+(0.5, 2.0)
+>>> MethodOptions(datum="zero")
+Traceback (most recent call last):
+...
+analysis.errors.InputError: MethodOptions.datum: unknown datum 'zero'; expected one of auto, static, paper
+>>> MethodOptions(datum="static")
+Traceback (most recent call last):
+...
+analysis.errors.InputError: MethodOptions.datum: 'static' needs MethodOptions.static (a standing recording: a static file or an interval)
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -22,7 +35,15 @@ from analysis.core.datum.resolve import DATUMS
 from analysis.core.sensors.orientation import ORIENTATIONS
 from analysis.errors import InputError
 
-__all__ = ["MethodOptions", "StaticRecording", "AXES", "FRAMES", "DATUMS", "ORIENTATIONS"]
+__all__ = [
+    "MethodOptions",
+    "StaticRecording",
+    "AXES",
+    "FRAMES",
+    "DATUMS",
+    "ORIENTATIONS",
+    "field_name",
+]
 
 #: the knee-axis estimators: the paper's PCA (section 2), Seel et al. 2014, Olsson et al. 2020
 AXES = ("pca", "seel", "olsson")
@@ -35,15 +56,15 @@ _NOUNS = {
     "orientation": "orientation source",
     "datum": "datum",
 }
-#: how each option is named in an error message from the command line
-_CLI_NAMES = {
-    "frame": "--frame",
-    "axis": "--axis",
-    "orientation": "--orientation",
-    "datum": "--datum",
-    "static": "--static/--static-interval",
-    "static_interval": "--static-interval",
-}
+
+
+def field_name(name: str) -> str:
+    """How field ``name`` of :class:`MethodOptions` is named in an error message.
+
+    >>> field_name("datum")
+    'MethodOptions.datum'
+    """
+    return f"MethodOptions.{name}"
 
 
 @dataclass(frozen=True)
@@ -71,8 +92,7 @@ class MethodOptions:
     itself (the output's time base), or the path of a standing recording that the file-level
     API (:mod:`analysis.angle`) reads with the same labels into a :class:`StaticRecording`;
     needed by ``datum="static"``, and otherwise used to report the static datum beside the
-    chosen one. names : ``"cli"`` names the options by their
-    command-line flags in error messages.
+    chosen one. Errors name the fields (:func:`field_name`).
     """
 
     frame: str = "B"
@@ -80,7 +100,6 @@ class MethodOptions:
     orientation: str = "onboard"
     datum: str = "auto"
     static: StaticRecording | tuple[float, float] | Path | None = None
-    names: str = field(default="", compare=False, repr=False)
 
     def __post_init__(self):
         for name, allowed in (
@@ -100,29 +119,28 @@ class MethodOptions:
         elif not (self.static is None or isinstance(self.static, StaticRecording)):
             object.__setattr__(self, "static", self._interval(self.static))
         if self.datum == "static" and self.static is None:
-            what = (
-                "needs --static FILE or --static-interval T0,T1"
-                if self.names == "cli"
-                else "needs a standing recording (a static file or an interval)"
+            raise InputError(
+                self.where("datum"),
+                f"'static' needs {field_name('static')} (a standing recording: a static file "
+                "or an interval)",
             )
-            raise InputError(f"{self.where('datum')} static", what)
 
     def where(self, name: str) -> str:
-        """How option ``name`` is named in an error message."""
-        return _CLI_NAMES.get(name, name) if self.names == "cli" else f"options:{name}"
+        """How field ``name`` is named in an error message (:func:`field_name`)."""
+        return field_name(name)
 
     def _interval(self, value) -> tuple[float, float]:
         try:
             t0, t1 = (float(v) for v in value)
         except (TypeError, ValueError):
             raise InputError(
-                self.where("static_interval"),
-                f"expected T0,T1 in seconds with T0 < T1, got {value!r}",
+                self.where("static"),
+                f"expected an interval (T0, T1) in seconds with T0 < T1, got {value!r}",
             ) from None
         if not (np.isfinite(t0) and np.isfinite(t1) and t0 < t1):
             raise InputError(
-                self.where("static_interval"),
-                f"expected T0,T1 in seconds with T0 < T1, got {t0:g},{t1:g}",
+                self.where("static"),
+                f"expected an interval (T0, T1) in seconds with T0 < T1, got {t0:g},{t1:g}",
             )
         return (t0, t1)
 
@@ -147,8 +165,7 @@ class MethodOptions:
     def check_triads(self) -> None:
         """InputError when an option applies to measured IMUs only (marker triads)."""
         if self.orientation != "onboard":
-            imus = "--imu" if self.names == "cli" else "measured IMUs"
             raise InputError(
                 self.where("orientation"),
-                f"only with {imus} (marker triads have their own orientation)",
+                "only with measured IMUs (marker triads have their own orientation)",
             )

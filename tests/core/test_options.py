@@ -6,6 +6,7 @@ from pathlib import Path
 
 import pytest
 
+from analysis.cli import flag_words
 from analysis.core.options import AXES, DATUMS, FRAMES, ORIENTATIONS, MethodOptions, StaticRecording
 from analysis.errors import InputError
 
@@ -35,18 +36,16 @@ def test_defaults_are_the_paper_method_with_the_auto_datum():
 def test_unknown_values_name_the_option(field, value, needle):
     with pytest.raises(InputError, match=needle) as exc:
         MethodOptions(**{field: value})
-    assert exc.value.where == f"options:{field}"
-    with pytest.raises(InputError) as exc:
-        MethodOptions(**{field: value}, names="cli")
-    assert exc.value.where == f"--{field}"
+    assert exc.value.where == f"MethodOptions.{field}"
+    # the command line names its flag instead (analysis/cli.py maps the field names)
+    assert flag_words(exc.value.where) == f"--{field}"
 
 
 def test_static_datum_needs_a_standing_reference():
-    with pytest.raises(InputError, match="needs a standing recording") as exc:
+    with pytest.raises(InputError, match="needs MethodOptions.static .a standing recording") as exc:
         MethodOptions(datum="static")
-    assert exc.value.where == "options:datum static"
-    with pytest.raises(InputError, match="needs --static FILE or --static-interval"):
-        MethodOptions(datum="static", names="cli")
+    assert exc.value.where == "MethodOptions.datum"
+    assert "--" not in str(exc.value)  # core names fields, not command-line flags
     rec = StaticRecording(None, None, where="s.trc")
     assert MethodOptions(datum="static", static=rec).static_recording is rec
     # a static reference without the static datum is kept: the stages report it beside auto
@@ -57,7 +56,7 @@ def test_static_datum_needs_a_standing_reference():
 def test_static_interval_is_checked(bad):
     with pytest.raises(InputError, match="T0 < T1") as exc:
         MethodOptions(datum="static", static=bad if not isinstance(bad, str) else tuple(bad))
-    assert exc.value.where == "options:static_interval"
+    assert exc.value.where == "MethodOptions.static"
 
 
 def test_static_interval_and_path_forms():
@@ -72,14 +71,13 @@ def test_static_interval_and_path_forms():
 
 def test_triads_take_no_orientation_source():
     MethodOptions().check_triads()
-    with pytest.raises(InputError, match="only with measured IMUs"):
+    with pytest.raises(InputError, match="only with measured IMUs") as exc:
         MethodOptions(orientation="vqf-offline").check_triads()
-    with pytest.raises(InputError, match="only with --imu"):
-        MethodOptions(orientation="vqf-offline", names="cli").check_triads()
+    assert exc.value.where == "MethodOptions.orientation"
 
 
 def test_options_are_frozen_and_compare_by_value():
-    a, b = MethodOptions(axis="seel"), MethodOptions(axis="seel", names="cli")
-    assert a == b
+    a, b = MethodOptions(axis="seel"), MethodOptions(axis="seel")
+    assert a == b and a != MethodOptions()
     with pytest.raises(AttributeError):
         a.axis = "pca"  # type: ignore[misc]

@@ -372,15 +372,16 @@ def check_onboard(thigh, shank, rate_hz: float) -> OnboardCheck:
                 f"the {name} sensor's onboard orientation is of another frame than its "
                 f"gyroscope (residual {fc.residual_fraction:.2f} of the gyroscope RMS), and its "
                 "motion, about one axis, does not determine the rotation between them: results "
-                "with --orientation onboard are not to be trusted; use a raw-signal orientation "
-                "(vqf-offline or vqf6d-heading)"
+                "with the onboard orientation (MethodOptions.orientation 'onboard') are not to be "
+                "trusted; use a raw-signal orientation ('vqf-offline' or 'vqf6d-heading')"
             )
         elif fc.verdict == "does not follow the gyroscope":
             warns.append(
                 f"the {name} sensor's onboard orientation does not follow its gyroscope "
                 f"(residual {fc.aligned_fraction:.2f} of the gyroscope RMS after the best "
-                "constant rotation): results with --orientation onboard are not to be trusted; "
-                "use a raw-signal orientation (vqf-offline or vqf6d-heading)"
+                "constant rotation): results with the onboard orientation "
+                "(MethodOptions.orientation 'onboard') are not to be trusted; use a raw-signal "
+                "orientation ('vqf-offline' or 'vqf6d-heading')"
             )
         checks.append(fc)
         mats.append(d)
