@@ -5,6 +5,16 @@ The functions a script uses, imported on first use (``analysis/exports.py``)::
 
     from analysis.core import MethodOptions, flexion_from_triads, flexion_from_imus
 
+    est = flexion_from_imus(thigh, shank, MethodOptions(axis="seel", datum="static",
+                                                       static=(0.0, 2.0)))
+
+or the method on two sensors' arrays, one record of what travels together::
+
+    from analysis.core import PairedSegments, knee_flexion
+
+    res = knee_flexion(PairedSegments.from_quaternions(q_thigh, q_shank, w_thigh, w_shank,
+                                                       rate_hz=100.0))
+
 Sub-packages by job, lowest layer first: ``kinematics``, ``axis``, ``sensors`` and ``motion``,
 ``sign`` and ``datum``; this package's own modules (``flexion``, ``estimate``, ``options``,
 ``circumferential``) use them all (docs/architecture.md)."""
@@ -13,11 +23,14 @@ from analysis.exports import lazy_exports
 
 __exports__ = {
     "DatumResult": "datum.resolve",
+    "AXIS_ESTIMATORS": "estimate",
     "FlexionResult": "flexion",
+    "FlexionThresholds": "flexion",
     "ImuFlexion": "estimate",
     "ImuSeries": "sensors.imu",
     "MethodOptions": "options",
     "MotionTimeline": "motion.classify",
+    "PairedSegments": "kinematics.segments",
     "PcaAxes": "axis.pca",
     "StaticRecording": "options",
     "TriadFlexion": "estimate",

@@ -6,10 +6,13 @@ from analysis.exports import lazy_exports
 __exports__ = {
     "AxisEstimate": "pca",
     "OlssonResult": "olsson",
+    "OlssonSettings": "olsson",
     "OnlineAxis": "online",
     "OnlineResult": "online",
     "PcaAxes": "pca",
+    "PcaThresholds": "pca",
     "SeelResult": "seel",
+    "SeelSettings": "seel",
     "align_axis_sign": "pca",
     "estimate_axis": "pca",
     "flexion_angle_zxy": "pca",

@@ -105,6 +105,15 @@ def relative_angular_velocity(
     Returns
     -------
     (N, 3) relative angular velocity in the requested frame; NaN rows where any input is NaN.
+
+    With the shank turned a quarter turn about the thigh's z, the thigh's rate ``[1, 0, 0]``
+    is ``[0, -1, 0]`` in B (``D_B_A = Rz(-90 deg)``):
+
+    >>> import numpy as np
+    >>> rz = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])  # B -> A, 90 deg
+    >>> w = relative_angular_velocity(np.eye(3)[None], rz[None], [[1.0, 0, 0]], [[0, 0, 2.0]])
+    >>> w.round(12) + 0.0
+    array([[0., 1., 2.]])
     """
     if frame not in ("A", "B"):
         raise ValueError(f"frame must be 'A' or 'B', got {frame!r}")
@@ -176,6 +185,21 @@ def estimate_axis(
     Returns
     -------
     :class:`AxisEstimate`.
+
+    A noisy hinge about ``[0.6, 0, 0.8]``, flexing and extending: the axis (its sign
+    deterministic) and an explained-variance ratio close to 1; isotropic noise is refused:
+
+    >>> import numpy as np
+    >>> rng = np.random.default_rng(0)
+    >>> speed = 3.0 * np.sin(np.linspace(0.0, 20.0, 500))  # rad/s
+    >>> w = speed[:, None] * [0.6, 0.0, 0.8] + rng.normal(0.0, 0.02, (500, 3))
+    >>> est = estimate_axis(w)
+    >>> est.axis.round(2) + 0.0, est.n_used, est.quality > 0.999
+    (array([0.6, 0. , 0.8]), 500, True)
+    >>> estimate_axis(rng.normal(0.0, 1.0, (500, 3)))
+    Traceback (most recent call last):
+    ...
+    analysis.errors.AxisError: no dominant rotation axis (pure noise?): PC1 explained-variance ratio ... < 0.5
 
     Raises
     ------
@@ -338,6 +362,19 @@ def flexion_from_axes(
     """Eqs. 2-3 + z-x-y decomposition for given axes: flexion in degrees (sign as the axes).
 
     Returns (flexion_deg (N,), d_a_s1 (3, 3), d_b_s2 (3, 3)).
+
+    The shank turning about the common z axis by 0, 30 and 60 deg; the angle's sign follows
+    the axes' (flipping both flips it):
+
+    >>> import numpy as np
+    >>> from scipy.spatial.transform import Rotation
+    >>> d_b = Rotation.from_euler("z", [[0.0], [30.0], [60.0]], degrees=True).as_matrix()
+    >>> d_a = np.tile(np.eye(3), (3, 1, 1))
+    >>> z = np.array([0.0, 0.0, 1.0])
+    >>> flexion_from_axes(d_a, d_b, z, z)[0].round(9) + 0.0
+    array([ 0., 30., 60.])
+    >>> flexion_from_axes(d_a, d_b, -z, -z)[0].round(9) + 0.0
+    array([  0., -30., -60.])
     """
     d_a_s1, _ = segment_frame(axis_a, helper_switch_deg=helper_switch_deg)
     d_b_s2, _ = segment_frame(axis_b, helper_switch_deg=helper_switch_deg)

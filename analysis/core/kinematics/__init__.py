@@ -5,6 +5,7 @@ from analysis.exports import lazy_exports
 
 __exports__ = {
     "PAPER_LOWPASS_HZ": "filtering",
+    "PairedSegments": "segments",
     "RMSE": "metrics",
     "SegmentGeometry": "geometry",
     "Vertical": "vertical",

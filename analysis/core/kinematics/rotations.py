@@ -48,6 +48,19 @@ def quat_wxyz_to_matrix(q_wxyz: np.ndarray) -> np.ndarray:
     Returns
     -------
     (N, 3, 3) (or (3, 3)) array mapping sensor-frame vectors to the global frame.
+
+    A quarter turn about global Z (scalar first) maps the sensor's x axis to global y; a NaN
+    row gives a NaN matrix:
+
+    >>> import numpy as np
+    >>> q = np.array([[np.cos(np.pi / 4), 0.0, 0.0, np.sin(np.pi / 4)], [np.nan, 0, 0, 0]])
+    >>> d = quat_wxyz_to_matrix(q)
+    >>> np.round(d[0] @ [1.0, 0.0, 0.0], 12) + 0.0
+    array([0., 1., 0.])
+    >>> bool(np.isnan(d[1]).all())
+    True
+    >>> np.allclose(matrix_to_quat_wxyz(d[:1]), q[:1])
+    True
     """
     q = np.asarray(q_wxyz, dtype=float)
     single = q.ndim == 1
@@ -198,7 +211,11 @@ def slerp_wxyz(t_src: np.ndarray, q_src: np.ndarray, t_new: np.ndarray) -> np.nd
 def wrap_deg(x) -> np.ndarray:
     """Angles wrapped into (-180, 180] deg (NaN stays NaN): the one wrap of the compendium
     (the eq.-3 angle's output range, section 2; the datum, the sign rules and the
-    circumferential angles of section 3.4 use it)."""
+    circumferential angles of section 3.4 use it).
+
+    >>> wrap_deg([180.0, -180.0, 190.0, 540.0, -10.0]).tolist()
+    [180.0, 180.0, -170.0, 180.0, -10.0]
+    """
     return 180.0 - np.mod(180.0 - np.asarray(x, dtype=float), 360.0)
 
 
@@ -206,7 +223,13 @@ def circular_median_deg(x) -> float:
     """Median of angles (deg) that lie within a half turn of each other, wrapped into
     (-180, 180] (:func:`wrap_deg`); NaN for no finite value. The reference is the sample
     nearest the plain median, so a cluster straddling +-180 deg is not split (the datum's and
-    the sign rules' statistics of angles about the knee axis, section 2)."""
+    the sign rules' statistics of angles about the knee axis, section 2).
+
+    A cluster across +-180 deg has its median at +-180, not at 0 as the plain median:
+
+    >>> circular_median_deg([170.0, 178.0, -178.0, -170.0, float("nan")])
+    180.0
+    """
     x = np.asarray(x, dtype=float)
     x = x[np.isfinite(x)]
     if x.size == 0:

@@ -11,6 +11,7 @@ __exports__ = {
     "OnboardCheck": "onboard",
     "OrientationEstimate": "orientation",
     "SimulatedIMU": "simimu",
+    "XcorrSettings": "sync",
     "check_frame": "onboard",
     "check_handedness": "handedness",
     "check_onboard": "onboard",

@@ -7,6 +7,7 @@ __exports__ = {
     "SignDecision": "decide",
     "SignEvidence": "rules",
     "SignOutcome": "decide",
+    "SignThresholds": "decide",
     "collect_sign_evidence": "decide",
     "decide_sign": "decide",
     "flexion_sign": "decide",
