@@ -27,7 +27,6 @@ from __future__ import annotations
 import hashlib
 import json
 from collections.abc import Mapping, Sequence
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -124,13 +123,20 @@ def angle_from_marker_data(
     (axis undefined).
     """
     tri_t, tri_s = prepared_triads(md, thigh, shank, lowpass_hz)
+    standing = None
     if static_md is not None:
         st_t, st_s = prepared_triads(static_md, thigh, shank, lowpass_hz)
         where = str(options.static_path or static_md.source)
-        options = replace(options, static=StaticRecording(st_t, st_s, static_md.rate_hz, where))
+        standing = StaticRecording(st_t, st_s, static_md.rate_hz, where)
     start = float(getattr(md, "start_time_s", 0.0))
     est = flexion_from_triads(
-        tri_t, tri_s, float(md.rate_hz), options, where=source, start_time_s=start
+        tri_t,
+        tri_s,
+        float(md.rate_hz),
+        options,
+        where=source,
+        start_time_s=start,
+        standing=standing,
     )
     time_s = start + np.arange(md.n_frames) / float(md.rate_hz)
     info = {
@@ -227,14 +233,15 @@ def angle_from_sensors(
     the file's orientation.
     """
     a, b = _pick(sensors, (thigh, shank), source)
+    standing = None
     if static_sensors is not None:
         where = str(options.static_path or "static")
         sa, sb = _pick(static_sensors, (thigh, shank), where)
-        options = replace(options, static=StaticRecording(sa, sb, where=where))
+        standing = StaticRecording(sa, sb, where=where)
     for name, s in ((thigh, a), (shank, b)):
         if options.orientation == "onboard" and s.quat_wxyz is None:
             raise InputError(f"{source}:{name}", "no onboard orientation for this sensor")
-    est = flexion_from_imus(a, b, options, where=source)
+    est = flexion_from_imus(a, b, options, where=source, standing=standing)
     info = {
         "kind": "imu",
         "file": source,

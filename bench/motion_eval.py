@@ -2,7 +2,7 @@
 
     .venv/bin/python bench/motion_eval.py [--out build/bench/motion_eval]
 
-Every motion of ``tests/synthetic.py: make_motion`` (sit-to-stand at three speeds, squats,
+Every motion of ``analysis/cohort/motions.py: make_motion`` (sit-to-stand at three speeds, squats,
 jumps, running from 2.5 to 9 m/s, forward and backward walking, turning in place, a TUG,
 seated cycling), with lateral and anterior sensors, on the marker path
 (:func:`analysis.core.estimate.flexion_from_triads`) and the IMU path
@@ -28,11 +28,11 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+from analysis.cohort.motions import MOTIONS, make_motion  # noqa: E402
 from analysis.core.kinematics.metrics import rmse  # noqa: E402
 from analysis.core.kinematics.rotations import wrap_deg  # noqa: E402
 from analysis.core.options import MethodOptions  # noqa: E402
 from analysis.report.tables import write_table  # noqa: E402
-from tests.synthetic import MOTIONS, make_motion  # noqa: E402
 
 PLACEMENTS = ("lateral", "anterior-both")
 

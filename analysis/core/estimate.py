@@ -74,7 +74,7 @@ from analysis.core.kinematics.vertical import (
     vertical_from_accelerometers,
     vertical_from_orientations,
 )
-from analysis.core.options import MethodOptions
+from analysis.core.options import MethodOptions, StaticRecording
 from analysis.core.sensors.imu import ImuSeries
 from analysis.core.sensors.orientation import estimate_orientations
 from analysis.core.sensors.simimu import SimulatedIMU, simulated_imu
@@ -349,7 +349,7 @@ def _flexion(
 
 
 def _triad_datum(
-    res, segments: PairedSegments, options: MethodOptions, vertical, start_time_s, where
+    res, segments: PairedSegments, options: MethodOptions, vertical, start_time_s, where, static
 ):
     """Datum step of :func:`flexion_from_triads`: the lab vertical ``vertical = (up, note)``
     through the triad frames (:mod:`analysis.core.kinematics.vertical`, :mod:`analysis.core.datum.resolve`);
@@ -358,7 +358,6 @@ def _triad_datum(
     rate_hz, geom = segments.rate_hz, segments.geometry
     vert = vertical_from_orientations(segments.d_g_a, segments.d_g_b, up, rate_hz, note)
     static_v, select, swhere = None, None, "static"
-    static = options.static_recording
     if static is not None:
         swhere = static.where
         ta, tb = (simulated_imu(*m, static.rate_hz) for m in (static.thigh, static.shank))
@@ -377,7 +376,7 @@ def _triad_datum(
     return apply_datum(res, chosen), chosen, datums
 
 
-def _imu_datum(res, segments: PairedSegments, time_s, options: MethodOptions, where):
+def _imu_datum(res, segments: PairedSegments, time_s, options: MethodOptions, where, static):
     """Datum step of :func:`flexion_from_imus`: the accelerometers' vertical when still, the
     orientation's for the upright gate (:mod:`analysis.core.kinematics.vertical`,
     :mod:`analysis.core.datum.resolve`); ``time_s`` the samples' times (s)."""
@@ -392,7 +391,6 @@ def _imu_datum(res, segments: PairedSegments, time_s, options: MethodOptions, wh
         )
     static_v: Vertical | None = None
     select, swhere = None, "static"
-    static = options.static_recording
     if static is not None:
         swhere = static.where
         rs, sa, sb = pair_imu_clocks(static.thigh, static.shank, where=swhere)
@@ -423,6 +421,12 @@ def _imu_datum(res, segments: PairedSegments, time_s, options: MethodOptions, wh
 DEFAULT_OPTIONS = MethodOptions()
 
 
+def _standing(options: MethodOptions, standing: StaticRecording | None) -> StaticRecording | None:
+    """The standing recording of the static datum: ``standing`` when the caller read the one
+    ``options.static`` names (a file), else the options' own."""
+    return standing if standing is not None else options.static_recording
+
+
 def flexion_from_triads(
     thigh_mm: Sequence[np.ndarray],
     shank_mm: Sequence[np.ndarray],
@@ -431,6 +435,7 @@ def flexion_from_triads(
     *,
     where: str = "markers",
     start_time_s: float = 0.0,
+    standing: StaticRecording | None = None,
 ) -> TriadFlexion:
     """Knee flexion from two marker triads (section 3.3 simulated IMU + section 2 method).
 
@@ -450,6 +455,9 @@ def flexion_from_triads(
         "paper" (eq. 3 as published). The output is wrapped into (-180, 180]; ``datums`` of the
         result holds every datum computed. ``orientation`` must be "onboard" (the triads' own).
     where : name of the input for error messages.
+    standing : the standing recording that ``options.static`` names as a file, read by the
+        caller (:mod:`analysis.angle`), so the options are built once; None: ``options.static``
+        itself.
 
     Returns a :class:`TriadFlexion` with one output sample per input frame (NaN where a
     marker is missing). Raises InputError when fewer than ``MIN_SAMPLES`` frames have all six
@@ -493,7 +501,10 @@ def flexion_from_triads(
         up_g=vertical[0],
     )
     res, quality = _flexion(segments, options, where)
-    res, chosen, datums = _triad_datum(res, segments, options, vertical, start_time_s, where)
+    static = _standing(options, standing)
+    res, chosen, datums = _triad_datum(
+        res, segments, options, vertical, start_time_s, where, static
+    )
     return TriadFlexion(res, sa, sb, geom, usable, options.axis, quality, chosen, datums)
 
 
@@ -504,6 +515,7 @@ def flexion_from_imus(
     *,
     span_s: tuple[float, float] | None = None,
     where: str = "imu",
+    standing: StaticRecording | None = None,
 ) -> ImuFlexion:
     """Knee flexion from two measured IMUs (section 3.3 "IMU" + section 2 method).
 
@@ -516,8 +528,8 @@ def flexion_from_imus(
     accelerometer joint position (docs/sign-rule.md). Returns an :class:`ImuFlexion` (one
     output sample per paired sample in the span). ``options.datum`` and ``options.static``
     (a :class:`~analysis.core.options.StaticRecording` of two :class:`ImuSeries` of a standing
-    recording of the same sensors, or an interval in s from the first output sample) as in
-    :func:`flexion_from_triads`; the vertical is the accelerometers' while still. Raises
+    recording of the same sensors, or an interval in s from the first output sample; or a file,
+    read by the caller into ``standing``) as in :func:`flexion_from_triads`; the vertical is the accelerometers' while still. Raises
     InputError (no orientation for ``onboard``, no magnetometer for ``vqf-offline``, too few
     paired samples, a datum option that does not fit the recording) or AxisError.
     """
@@ -551,7 +563,8 @@ def flexion_from_imus(
         geom = geometry_from_accelerometers(segments)
         segments = replace(segments, geometry=geom)
     res, quality = _flexion(segments, options, where)
-    res, chosen, datums = _imu_datum(res, segments, a.time_s, options, where)
+    static = _standing(options, standing)
+    res, chosen, datums = _imu_datum(res, segments, a.time_s, options, where, static)
     return ImuFlexion(
         res,
         a.time_s,
