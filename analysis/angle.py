@@ -296,9 +296,13 @@ def angle_from_recording(
         )
         raise InputError("--thigh/--shank", f"sensor {thigh!r} {why}")
     time_s, res, info = angle_from_sensors(
-        rec.sensors, thigh, shank, options, source=source,
+        rec.sensors,
+        thigh,
+        shank,
+        options,
+        source=source,
         static_sensors=None if static is None else static.sensors,
-    )  # fmt: skip
+    )
     info["format"] = rec.format
     info["clock"] = rec.clock
     info["sensors"] = {

@@ -412,9 +412,15 @@ def _imus(args: argparse.Namespace, form: str, opts: MethodOptions):
             args.thigh_imu, args.shank_imu, opts, static_paths=pair, rate_hz=args.rate_hz
         )
     return angle_from_imu_folder(
-        args.imu_folder, args.trial, args.mappings, args.thigh, args.shank, opts,
-        static_prefix=args.static, rate_hz=args.rate_hz,
-    )  # fmt: skip
+        args.imu_folder,
+        args.trial,
+        args.mappings,
+        args.thigh,
+        args.shank,
+        opts,
+        static_prefix=args.static,
+        rate_hz=args.rate_hz,
+    )
 
 
 def _static_pair(text: str) -> tuple[Path, Path]:

@@ -69,8 +69,16 @@ def progress_bar(total: int, desc: str, unit: str, *, enabled: bool = True, init
     from tqdm import tqdm
 
     interval_s = BAR_INTERVAL_TERMINAL_S if sys.stderr.isatty() else BAR_INTERVAL_LOG_S
-    return tqdm(total=total, initial=initial, desc=desc, unit=unit, disable=not enabled,
-                smoothing=0.1, mininterval=interval_s, maxinterval=max(10.0, interval_s))  # fmt: skip
+    return tqdm(
+        total=total,
+        initial=initial,
+        desc=desc,
+        unit=unit,
+        disable=not enabled,
+        smoothing=0.1,
+        mininterval=interval_s,
+        maxinterval=max(10.0, interval_s),
+    )
 
 
 def start(path: str | Path, total: int) -> None:

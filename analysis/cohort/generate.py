@@ -162,9 +162,13 @@ def generate_trial(ctx: Context, subject: str, trial: int) -> dict:
     static = rec.kind == "static"
     c3d_path = cohort_file(ctx.out, subject, trial, ".c3d")
     write_c3d(
-        c3d_path, rec.labels, rec.points_mm, vp["rate_hz"], {"Trigger": rec.analog_v},
+        c3d_path,
+        rec.labels,
+        rec.points_mm,
+        vp["rate_hz"],
+        {"Trigger": rec.analog_v},
         vp["analog_rate_hz"],
-    )  # fmt: skip
+    )
     files.append((c3d_path, "static_c3d" if static else "markers_c3d", vp["rate_hz"]))
     h5 = cohort_file(ctx.out, subject, trial, "_opal.h5")
     if rec.sensors:

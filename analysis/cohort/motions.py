@@ -569,11 +569,19 @@ def _jump_script(kind, seed):
 #: 2017 (PeerJ 5:e3298: 2.5, 3.5, 4.5 m/s) and Schache et al. 2011 (Med Sci Sports Exerc
 #: 43:1260: 3.5, 5.0, 7.0, 8.95 m/s).
 RUNNING = {
-    "run-2.5": dict(speed=2.5, cadence=160.0, contact=0.30, knee=(10.0, 38.0, 88.0), hip=(30.0, -10.0)),
-    "run-3.5": dict(speed=3.5, cadence=168.0, contact=0.25, knee=(13.0, 40.0, 98.0), hip=(35.0, -12.0)),
-    "run-5.0": dict(speed=5.0, cadence=180.0, contact=0.19, knee=(17.0, 42.0, 110.0), hip=(45.0, -15.0)),
-    "sprint-9": dict(speed=9.0, cadence=260.0, contact=0.11, knee=(22.0, 45.0, 125.0), hip=(65.0, -20.0)),
-}  # fmt: skip
+    "run-2.5": dict(
+        speed=2.5, cadence=160.0, contact=0.30, knee=(10.0, 38.0, 88.0), hip=(30.0, -10.0)
+    ),
+    "run-3.5": dict(
+        speed=3.5, cadence=168.0, contact=0.25, knee=(13.0, 40.0, 98.0), hip=(35.0, -12.0)
+    ),
+    "run-5.0": dict(
+        speed=5.0, cadence=180.0, contact=0.19, knee=(17.0, 42.0, 110.0), hip=(45.0, -15.0)
+    ),
+    "sprint-9": dict(
+        speed=9.0, cadence=260.0, contact=0.11, knee=(22.0, 45.0, 125.0), hip=(65.0, -20.0)
+    ),
+}
 
 
 def running_angles(ph, duty, knee, hip):
@@ -650,8 +658,15 @@ def _walk_script(kind, seed):
     s = _Script(t, hip, knee, np.zeros_like(t), xyz, win, {"speed_m_s": WALK_SPEED_M_S})
     if kind == "walk-backward":  # backward walking as the time reversal of forward walking
         # (Winter, Pluck & Yang 1989, J Mot Behav 21:291: the joint patterns are close to it)
-        s = _Script(t, hip[::-1], knee[::-1], s.psi, xyz[::-1],
-                    [(16.0 - b, 16.0 - a, lab) for a, b, lab in win[::-1]], s.params)  # fmt: skip
+        s = _Script(
+            t,
+            hip[::-1],
+            knee[::-1],
+            s.psi,
+            xyz[::-1],
+            [(16.0 - b, 16.0 - a, lab) for a, b, lab in win[::-1]],
+            s.params,
+        )
     return s
 
 
@@ -676,8 +691,13 @@ def _turn_script(kind, seed):
     hip = STAND_HIP_DEG + _steps(t, starts, 0.5, 12.0) + _sway(t, seed)
     _, z = chain_hip(hip, knee)
     xyz = np.column_stack([0.0 * t, 0.0 * t, z])
-    win = [(0.0, a, "quiet-standing"), (a, a + TURN_S, "turn"), (a + TURN_S, b, "quiet-standing"),
-           (b, b + TURN_S, "turn"), (b + TURN_S, 13.0, "quiet-standing")]  # fmt: skip
+    win = [
+        (0.0, a, "quiet-standing"),
+        (a, a + TURN_S, "turn"),
+        (a + TURN_S, b, "quiet-standing"),
+        (b, b + TURN_S, "turn"),
+        (b + TURN_S, 13.0, "quiet-standing"),
+    ]
     return _Script(t, hip, knee, psi, xyz, win, {"turn_deg": 180.0, "turn_s": TURN_S})
 
 
@@ -686,8 +706,15 @@ def _turn_script(kind, seed):
 #: 3 s, a 1.6 s rise, 0.4 s standing, gait over 0.6 s, ~3 m out at 1.1 m/s, a 180-deg turn
 #: while walking (2 s), the way back, a 180-deg turn in place the other way (1.8 s, two
 #: steps of this leg), a 1.9 s stand-to-sit, seated 3.3 s.
-TUG_PLAN = {"rise": (3.0, 1.6), "gait": (5.0, 12.4), "turn1": (7.9, 2.0), "turn2": (13.0, 1.8),
-            "sit": (14.8, 1.9), "end": 20.0, "speed_m_s": 1.1}  # fmt: skip
+TUG_PLAN = {
+    "rise": (3.0, 1.6),
+    "gait": (5.0, 12.4),
+    "turn1": (7.9, 2.0),
+    "turn2": (13.0, 1.8),
+    "sit": (14.8, 1.9),
+    "end": 20.0,
+    "speed_m_s": 1.1,
+}
 
 
 def _tug_script(kind, seed):
@@ -709,9 +736,16 @@ def _tug_script(kind, seed):
     xyz = path + x_c[:, None] * fwd
     xyz[:, 2] = z + e * (-0.02 + 0.02 * np.cos(4 * np.pi * WALK_STRIDE_HZ * (t - g0)))
     (r0, rd), (s0, sd) = p["rise"], p["sit"]
-    win = [(0.0, r0, "sitting"), (r0, r0 + rd, "sit-to-stand"), (g0, t1, "walking"),
-           (t1, t1 + d1, "turn"), (t1 + d1, t2, "walking"), (t2, t2 + d2, "turn"),
-           (s0, s0 + sd, "stand-to-sit"), (s0 + sd, p["end"], "sitting")]  # fmt: skip
+    win = [
+        (0.0, r0, "sitting"),
+        (r0, r0 + rd, "sit-to-stand"),
+        (g0, t1, "walking"),
+        (t1, t1 + d1, "turn"),
+        (t1 + d1, t2, "walking"),
+        (t2, t2 + d2, "turn"),
+        (s0, s0 + sd, "stand-to-sit"),
+        (s0 + sd, p["end"], "sitting"),
+    ]
     return _Script(t, hip, knee, psi, xyz, win, dict(p))
 
 
@@ -808,7 +842,7 @@ def make_motion(
     out["imu"] = {
         seg: _noisy_imu(
             out["time_s"], out[f"d_g_{k}"], out[f"gyro_{k}"], out[f"acc_{k}"], rng, imu_noise
-        )  # fmt: skip
+        )
         for seg, k in (("thigh", "a"), ("shank", "b"))
     }
     return out

@@ -171,8 +171,15 @@ def _clock(rec: Recording, ip: dict, rng_c) -> dict:
         tail_s=f"{tail:.6f}",
         drift_ppm=f"{drift:.3f}",
     )
-    return {"lead": lead, "scale": scale, "start_us": start_us, "rate": rate, "t_imu": t_imu,
-            "time_us": time_us, "n_imu": n_imu}  # fmt: skip
+    return {
+        "lead": lead,
+        "scale": scale,
+        "start_us": start_us,
+        "rate": rate,
+        "t_imu": t_imu,
+        "time_us": time_us,
+        "n_imu": n_imu,
+    }
 
 
 def _room(rec: Recording, params: dict) -> magfield.RoomField:
@@ -221,9 +228,13 @@ def _sensor(rec, params, j, plc, clk, room, rngs, fault) -> None:
     meas = imu.saturate_and_quantise(meas, ip)
     pre = _warmup(raw, err, ip, rate, rng_pre, fault, plc)
     est = fusion.onboard_orientation(
-        meas["gyro_rad_s"], meas["acc_m_s2"], meas["mag_ut"], rate, params["fusion"]["options"],
+        meas["gyro_rad_s"],
+        meas["acc_m_s2"],
+        meas["mag_ut"],
+        rate,
+        params["fusion"]["options"],
         warmup=pre,
-    )  # fmt: skip
+    )
     idx = np.clip(np.round((t_imu - tt[0]) * fs).astype(int), 0, len(tt) - 1)
     lab_to_enu = Rotation.from_euler("z", 90.0 - params["magfield"]["north_heading_deg"], True)
     rec.truth[plc] = {"t_lab_s": t_imu, "rot_enu": lab_to_enu * rot[idx]}
@@ -306,8 +317,20 @@ def simulate_recording(
         )
     rng_m = world.world_rng(wp, subject, trial, "motion")
     motion = world.simulate_trial(spec, placement, trial, rng_m, wp, kind=kind)
-    rec = Recording(subject, int(trial), kind, spec, placement, motion, [], np.zeros((0, 0, 3)),
-                    [], np.zeros(0), np.zeros(0), None)  # fmt: skip
+    rec = Recording(
+        subject,
+        int(trial),
+        kind,
+        spec,
+        placement,
+        motion,
+        [],
+        np.zeros((0, 0, 3)),
+        [],
+        np.zeros(0),
+        np.zeros(0),
+        None,
+    )
     rec.log.update(subject=subject, trial=trial, kind=kind, sync=sync)
     rng_c = np.random.default_rng(ss_clock)
     _vicon(rec, vp, ss_vicon, rng_c, sync)

@@ -587,8 +587,13 @@ def _tug_plan(b: _Body, rng: np.random.Generator, params: dict, trial: int) -> M
 def _still_path(b: _Body, t: np.ndarray, x0: float) -> dict:
     """Path of a motion without walking: e = 0, standing at pelvis x ``x0``, heading 0."""
     k = t.size
-    return {"e": np.zeros(k), "v": np.zeros(k), "yaw": np.zeros(k),
-            "path_x": np.full(k, x0), "path_y": np.zeros(k)}  # fmt: skip
+    return {
+        "e": np.zeros(k),
+        "v": np.zeros(k),
+        "yaw": np.zeros(k),
+        "path_x": np.full(k, x0),
+        "path_y": np.zeros(k),
+    }
 
 
 def _walk_plan(b: _Body, rng: np.random.Generator, params: dict, trial: int) -> MotionPlan:
@@ -607,8 +612,13 @@ def _walk_plan(b: _Body, rng: np.random.Generator, params: dict, trial: int) -> 
     e = minjerk((t - t_stand0) / t_acc) * (1.0 - minjerk((t - t_d0) / t_dec))
     v = v_ss * e
     ax_st, _ = b.stand_chain()
-    path = {"e": e, "v": v, "yaw": np.zeros(t.size),
-            "path_x": -ax_st + cumtrapz0(v, b.dt), "path_y": np.zeros(t.size)}  # fmt: skip
+    path = {
+        "e": e,
+        "v": v,
+        "yaw": np.zeros(t.size),
+        "path_x": -ax_st + cumtrapz0(v, b.dt),
+        "path_y": np.zeros(t.size),
+    }
     k = t.size
     sts = _sts_out(b, np.zeros(k), np.full(k, b.stand["gT"]), np.full(k, b.stand["D"]), 0.0)
     f_stride = v_ss / (b.sub.height_m * (tr["sl_a"] + tr["sl_b"] * v_ss))
@@ -616,8 +626,11 @@ def _walk_plan(b: _Body, rng: np.random.Generator, params: dict, trial: int) -> 
     pelvis = _pelvis_in_gait(b, tr, ga, v_ss, path, sts, phase)
     joints = _joint_waveforms(b, tr, ga, v_ss, e, sts, phase)
     quad = _quad_activity(b, ga, e, np.zeros(k), phase)
-    events = {**_no_events(), "heel_strike_s": _heel_strikes(t, phase[b.inst], e),
-              "heel_strike_contra_s": _heel_strikes(t, phase[b.contra], e)}  # fmt: skip
+    events = {
+        **_no_events(),
+        "heel_strike_s": _heel_strikes(t, phase[b.inst], e),
+        "heel_strike_contra_s": _heel_strikes(t, phase[b.contra], e),
+    }
     windows = {"walk": (t_stand0 + t_acc, t_d0), "task": (t_stand0, t_d0 + t_dec)}
     return _assemble(b, t, joints, sts, pelvis, path, (phase, quad), (events, windows))
 
@@ -646,8 +659,10 @@ def _sts_test_plan(b: _Body, rng: np.random.Generator, params: dict) -> MotionPl
     for r in reps:
         u_r = (t - r["t0"]) / r["t_rise"]
         u_s = 1.0 - (t - r["t_s0"]) / r["t_sit"]
-        for u, pk, xd, uso in ((u_r, r["lean_rise"], r["xd_rise"], r["u_so"]),
-                               (u_s, r["lean_sit"], r["xd_sit"], r["u_so2"])):  # fmt: skip
+        for u, pk, xd, uso in (
+            (u_r, r["lean_rise"], r["xd_rise"], r["u_so"]),
+            (u_s, r["lean_sit"], r["xd_sit"], r["u_so2"]),
+        ):
             li, gi, di = _sts_profile(u, b.seat, b.stand, pk, xd, uso)
             lean, g_t, d = lean + li, g_t + gi, d + di
             q = q + skewed_bell((u - uso + 0.15) / (1.0 - uso + 0.1), 0.35)
@@ -660,9 +675,11 @@ def _sts_test_plan(b: _Body, rng: np.random.Generator, params: dict) -> MotionPl
     pelvis = _pelvis_in_gait(b, b.sub.traits, params["gait"], 0.0, path, sts, phase)
     joints = _joint_waveforms(b, b.sub.traits, params["gait"], 1.22, path["e"], sts, phase)
     quad = _quad_activity(b, params["gait"], path["e"], sts["q_sts"], phase)
-    events = {**_no_events(),
-              "seat_off_s": np.array([r["t0"] + r["u_so"] * r["t_rise"] for r in reps]),
-              "seat_on_s": np.array([r["t_s0"] + (1 - r["u_so2"]) * r["t_sit"] for r in reps])}  # fmt: skip
+    events = {
+        **_no_events(),
+        "seat_off_s": np.array([r["t0"] + r["u_so"] * r["t_rise"] for r in reps]),
+        "seat_on_s": np.array([r["t_s0"] + (1 - r["u_so2"]) * r["t_sit"] for r in reps]),
+    }
     windows = {
         "rise": (reps[0]["t0"], reps[0]["t0"] + reps[0]["t_rise"]),
         "sit": (reps[-1]["t_s0"], reps[-1]["t_s0"] + reps[-1]["t_sit"]),

@@ -58,8 +58,16 @@ def main(argv: list[str] | None = None) -> int:
         design = load_design(args.params, args.design)
         cohort, world_params = load_cohort(args.cohort)
         out = Path(args.out) if args.out else factorial_dir(BUILD_DIR, args.design)
-        s = run_design(design, out, cohort, world_params, scheduler=args.scheduler or None,
-                       jobs=args.jobs, progress=not args.no_progress, max_cells=args.max_cells)  # fmt: skip
+        s = run_design(
+            design,
+            out,
+            cohort,
+            world_params,
+            scheduler=args.scheduler or None,
+            jobs=args.jobs,
+            progress=not args.no_progress,
+            max_cells=args.max_cells,
+        )
         where = args.scheduler or f"LocalCluster of {args.jobs} workers"
         print(
             f"factorial {design.name}: {s['n_done_before'] + s['n_computed']}/{s['n_cells']} cells "

@@ -112,12 +112,30 @@ def anova(data: pd.DataFrame, response: str, factors: list[str]) -> pd.DataFrame
         eta = r["sum_sq"] / (r["sum_sq"] + ss_res)
         lo, hi = partial_eta2_interval(float(r["F"]), float(r["df"]), df_res)
         name = term.replace("C(", "").replace(")", "")
-        rows.append({"term": name, "df": int(r["df"]), "sum_sq": r["sum_sq"], "F": r["F"],
-                     "p": r["PR(>F)"], "partial_eta2": eta, "partial_eta2_lo": lo,
-                     "partial_eta2_hi": hi})  # fmt: skip
-    rows.append({"term": "Residual", "df": int(df_res), "sum_sq": ss_res, "F": np.nan,
-                 "p": np.nan, "partial_eta2": np.nan, "partial_eta2_lo": np.nan,
-                 "partial_eta2_hi": np.nan})  # fmt: skip
+        rows.append(
+            {
+                "term": name,
+                "df": int(r["df"]),
+                "sum_sq": r["sum_sq"],
+                "F": r["F"],
+                "p": r["PR(>F)"],
+                "partial_eta2": eta,
+                "partial_eta2_lo": lo,
+                "partial_eta2_hi": hi,
+            }
+        )
+    rows.append(
+        {
+            "term": "Residual",
+            "df": int(df_res),
+            "sum_sq": ss_res,
+            "F": np.nan,
+            "p": np.nan,
+            "partial_eta2": np.nan,
+            "partial_eta2_lo": np.nan,
+            "partial_eta2_hi": np.nan,
+        }
+    )
     return pd.DataFrame(rows)
 
 
@@ -137,9 +155,19 @@ def contrasts(data: pd.DataFrame, response: str, factors: list[str]) -> pd.DataF
             lo, hi = order[0], order[-1]
         d = float(means.loc[hi, "mean"] - means.loc[lo, "mean"])
         se = float(np.sqrt(mse * (1.0 / means.loc[lo, "size"] + 1.0 / means.loc[hi, "size"])))
-        rows.append({"factor": f, "low": lo, "high": hi, "mean_low": means.loc[lo, "mean"],
-                     "mean_high": means.loc[hi, "mean"], "difference": d, "ci_lo": d - t * se,
-                     "ci_hi": d + t * se, "n_per_level": int(means.loc[lo, "size"])})  # fmt: skip
+        rows.append(
+            {
+                "factor": f,
+                "low": lo,
+                "high": hi,
+                "mean_low": means.loc[lo, "mean"],
+                "mean_high": means.loc[hi, "mean"],
+                "difference": d,
+                "ci_lo": d - t * se,
+                "ci_hi": d + t * se,
+                "n_per_level": int(means.loc[lo, "size"]),
+            }
+        )
     return pd.DataFrame(rows)
 
 
@@ -166,10 +194,24 @@ def mixed_model_refit(data: pd.DataFrame):
     first from the full sec. 3.5 model by backward elimination at 0.1, the second Table 2's
     reduced model (sigma_alpha_T, e_axis and their interaction)."""
     d = data.drop(columns=["wl_thigh"]).rename(
-        columns={"rmse0_fixed_deg": "rmse0_simimu_deg", "wl_thigh_actual": "wl_thigh",
-                 "e_axis_deg": "e_axis"})  # fmt: skip
-    d = d[["subject", "rmse0_simimu_deg", "alpha_T_mean", "alpha_T_sd", "alpha_S_mean",
-           "alpha_S_sd", "wl_thigh", "e_axis"]]  # fmt: skip
+        columns={
+            "rmse0_fixed_deg": "rmse0_simimu_deg",
+            "wl_thigh_actual": "wl_thigh",
+            "e_axis_deg": "e_axis",
+        }
+    )
+    d = d[
+        [
+            "subject",
+            "rmse0_simimu_deg",
+            "alpha_T_mean",
+            "alpha_T_sd",
+            "alpha_S_mean",
+            "alpha_S_sd",
+            "wl_thigh",
+            "e_axis",
+        ]
+    ]
     elim = backward_eliminate(d, "rmse0_simimu_deg", alpha_remove=0.1)
     t2 = fit_random_intercept(
         d, "rmse0_simimu_deg", ("alpha_T_sd", "e_axis", ("alpha_T_sd", "e_axis"))
@@ -184,10 +226,31 @@ ANALYSES = (
     ("IMU RMSE0", "IMU", "rmse0_fixed_deg"),
     ("IMU - simIMU", "IMU", "excess_deg"),
 )
-_ANOVA_COLUMNS = ["analysis", "term", "df", "sum_sq", "F", "p", "partial_eta2",
-                  "partial_eta2_lo", "partial_eta2_hi", "n_rows"]  # fmt: skip
-_EFFECT_COLUMNS = ["analysis", "factor", "low", "high", "mean_low", "mean_high", "difference",
-                   "ci_lo", "ci_hi", "n_per_level", "n_rows"]  # fmt: skip
+_ANOVA_COLUMNS = [
+    "analysis",
+    "term",
+    "df",
+    "sum_sq",
+    "F",
+    "p",
+    "partial_eta2",
+    "partial_eta2_lo",
+    "partial_eta2_hi",
+    "n_rows",
+]
+_EFFECT_COLUMNS = [
+    "analysis",
+    "factor",
+    "low",
+    "high",
+    "mean_low",
+    "mean_high",
+    "difference",
+    "ci_lo",
+    "ci_hi",
+    "n_per_level",
+    "n_rows",
+]
 
 
 def analysis_rows(df: pd.DataFrame, block: str, estimator: str, orientation: str = "*"):
@@ -232,10 +295,15 @@ def study_tables(df: pd.DataFrame, design) -> dict[str, pd.DataFrame]:
         )
         .reset_index()
     )
-    cat = lambda parts, cols: (pd.concat(parts, ignore_index=True)[cols] if parts  # noqa: E731
-                               else pd.DataFrame(columns=cols))  # fmt: skip
-    return {"anova": cat(aov, _ANOVA_COLUMNS), "effects": cat(eff, _EFFECT_COLUMNS),
-            "summary": summary}  # fmt: skip
+
+    def cat(parts, cols):
+        return pd.concat(parts, ignore_index=True)[cols] if parts else pd.DataFrame(columns=cols)
+
+    return {
+        "anova": cat(aov, _ANOVA_COLUMNS),
+        "effects": cat(eff, _EFFECT_COLUMNS),
+        "summary": summary,
+    }
 
 
 def mixed_model_table(elim, table2_form, paper: pd.DataFrame | None = None) -> pd.DataFrame:
@@ -246,18 +314,40 @@ def mixed_model_table(elim, table2_form, paper: pd.DataFrame | None = None) -> p
         ("designed, Table 2 form", table2_form),
     ):
         for r in m.table.itertuples():
-            rows.append({"model": label, "term": r.term, "estimate": r.estimate, "se": r.se,
-                         "z": r.z, "p": r.p, "r2_marginal": m.r2_marginal,
-                         "r2_conditional": m.r2_conditional, "n_obs": m.n_obs})  # fmt: skip
-    names = {"Constant": "Intercept", "sigma_alpha_T": "alpha_T_sd",
-             "sigma_alpha_T:e_axis": "alpha_T_sd:e_axis"}  # fmt: skip
+            rows.append(
+                {
+                    "model": label,
+                    "term": r.term,
+                    "estimate": r.estimate,
+                    "se": r.se,
+                    "z": r.z,
+                    "p": r.p,
+                    "r2_marginal": m.r2_marginal,
+                    "r2_conditional": m.r2_conditional,
+                    "n_obs": m.n_obs,
+                }
+            )
+    names = {
+        "Constant": "Intercept",
+        "sigma_alpha_T": "alpha_T_sd",
+        "sigma_alpha_T:e_axis": "alpha_T_sd:e_axis",
+    }
     if paper is not None:  # its p-values are text ("<0.001"): the bound is kept
         for r in paper.itertuples():
             p = float(str(r.p).lstrip("<"))
-            rows.append({"model": "paper Table 2 (t, not z)", "term": names.get(r.term, r.term),
-                         "estimate": float(r.estimate), "se": float(r.se), "z": float(r.t),
-                         "p": p, "r2_marginal": np.nan, "r2_conditional": np.nan,
-                         "n_obs": 143})  # fmt: skip
+            rows.append(
+                {
+                    "model": "paper Table 2 (t, not z)",
+                    "term": names.get(r.term, r.term),
+                    "estimate": float(r.estimate),
+                    "se": float(r.se),
+                    "z": float(r.t),
+                    "p": p,
+                    "r2_marginal": np.nan,
+                    "r2_conditional": np.nan,
+                    "n_obs": 143,
+                }
+            )
     return pd.DataFrame(rows)
 
 
@@ -288,10 +378,12 @@ def hypothesis2_answer(tables: dict) -> list[str]:
         ("room_filter: IMU - simIMU", ("mag_scale", "orientation", "tau_acc_s", "motion")),
         ("sensor_state: IMU - simIMU", ("gyro_bias_sd_deg_s", "bias_scope", "warmup_s")),
         ("sta_axes: simIMU RMSE0", ("thigh_ml_rot_deg", "shank_sta_gain", "thigh_anterior_gain")),
-        ("full: simIMU RMSE0", ("alpha_T_deg", "alpha_S_deg", "sta_scale", "wl_thigh", "mag_scale",
-                                "motion")),
+        (
+            "full: simIMU RMSE0",
+            ("alpha_T_deg", "alpha_S_deg", "sta_scale", "wl_thigh", "mag_scale", "motion"),
+        ),
         ("full: IMU - simIMU", ("mag_scale", "orientation", "motion")),
-    ):  # fmt: skip
+    ):
         if (eff["analysis"] == name).any():
             lines.append(f"{name}:")
             lines += [f"  {_effect(eff, aov, name, f)}" for f in factors]

@@ -49,18 +49,37 @@ __all__ = ["COLUMNS", "configure", "run_cell", "orientation_errors", "trial_boun
 
 #: the columns of a cell's rows, with their Parquet types (str, int, float, bool)
 COLUMNS: dict[str, str] = {
-    "cell_index": "int", "block": "str", "replicate": "int", "subject": "str",
+    "cell_index": "int",
+    "block": "str",
+    "replicate": "int",
+    "subject": "str",
     **{f: ("str" if f in ("motion", "bias_scope") else "float") for f in FACTORS},
-    "estimator": "str", "orientation": "str", "rmse0_deg": "float",
-    "rmse0_fixed_deg": "float", "rmse_abs_deg": "float",
-    "offset_deg": "float", "n_frames": "int", "duration_s": "float", "e_axis_deg": "float",
-    "alpha_T_mean": "float", "alpha_T_sd": "float", "alpha_S_mean": "float",
-    "alpha_S_sd": "float", "wl_thigh_actual": "float", "quality": "float", "sign_rule": "str",
-    "sign_confident": "bool", "sign_correct": "bool", "tilt_thigh_rms_deg": "float",
-    "tilt_shank_rms_deg": "float", "heading_thigh_sd_deg": "float",
-    "heading_shank_sd_deg": "float", "rel_tilt_rms_deg": "float",
-    "rel_heading_rms_deg": "float", "error": "str",
-}  # fmt: skip
+    "estimator": "str",
+    "orientation": "str",
+    "rmse0_deg": "float",
+    "rmse0_fixed_deg": "float",
+    "rmse_abs_deg": "float",
+    "offset_deg": "float",
+    "n_frames": "int",
+    "duration_s": "float",
+    "e_axis_deg": "float",
+    "alpha_T_mean": "float",
+    "alpha_T_sd": "float",
+    "alpha_S_mean": "float",
+    "alpha_S_sd": "float",
+    "wl_thigh_actual": "float",
+    "quality": "float",
+    "sign_rule": "str",
+    "sign_confident": "bool",
+    "sign_correct": "bool",
+    "tilt_thigh_rms_deg": "float",
+    "tilt_shank_rms_deg": "float",
+    "heading_thigh_sd_deg": "float",
+    "heading_shank_sd_deg": "float",
+    "rel_tilt_rms_deg": "float",
+    "rel_heading_rms_deg": "float",
+    "error": "str",
+}
 
 MARKER_RATE_HZ = 100.0
 HEAD_BOUND_MM_S = 300.0
@@ -194,8 +213,9 @@ def _simimu_row(rec, mk: dict, truth: np.ndarray) -> dict:
     sh = [mk[f"{s}SH{i}"] for i in (1, 2, 3)]
     tf = flexion_from_triads(th, sh, MARKER_RATE_HZ, MethodOptions(frame="B"), where="cell")
     row = _score(truth, tf.result.flexion_deg, tf.result)
-    row["e_axis_deg"] = axis_error_deg(tf.result.axis_B, tf.shank.d_lab_s, mk[f"{s}KNE"],
-                                       mk[f"{s}KNM"])  # fmt: skip
+    row["e_axis_deg"] = axis_error_deg(
+        tf.result.axis_B, tf.shank.d_lab_s, mk[f"{s}KNE"], mk[f"{s}KNM"]
+    )
     return row
 
 
@@ -205,8 +225,13 @@ def _imu_row(rec, orientation: str, span: tuple, t_frames: np.ndarray, truth: np
         plc: ImuSeries(t_lab, d["quat_wxyz"], d["gyro_rad_s"], d["acc_m_s2"], d["mag_ut"])
         for plc, d in rec.sensors.items()
     }
-    fi = flexion_from_imus(series["thigh"], series["shank"], MethodOptions(orientation=orientation),
-                           span_s=span, where="cell")  # fmt: skip
+    fi = flexion_from_imus(
+        series["thigh"],
+        series["shank"],
+        MethodOptions(orientation=orientation),
+        span_s=span,
+        where="cell",
+    )
     est = np.interp(t_frames, fi.time_s, fi.result.flexion_deg, left=np.nan, right=np.nan)
     row = _score(truth, est, fi.result)
     idx = np.clip(np.searchsorted(t_lab, fi.time_s - 1e-9), 0, t_lab.size - 1)
@@ -222,12 +247,17 @@ def _imu_row(rec, orientation: str, span: tuple, t_frames: np.ndarray, truth: np
 
 
 def _base_row(cell: Cell, subject: str, spec) -> dict:
-    row = {c: (np.nan if t == "float" else "" if t == "str" else False if t == "bool" else -1)
-           for c, t in COLUMNS.items()}  # fmt: skip
+    row = {
+        c: (np.nan if t == "float" else "" if t == "str" else False if t == "bool" else -1)
+        for c, t in COLUMNS.items()
+    }
     row.update(cell_index=cell.index, block=cell.block, replicate=cell.replicate, subject=subject)
     for f, v in cell.levels:
-        row[f] = ("" if v is None else str(v)) if COLUMNS[f] == "str" else (
-            np.nan if v is None else float(v))  # fmt: skip
+        row[f] = (
+            ("" if v is None else str(v))
+            if COLUMNS[f] == "str"
+            else (np.nan if v is None else float(v))
+        )
     row["wl_thigh_actual"] = spec.thigh_width_m / spec.thigh_length_m
     return row
 
@@ -264,8 +294,15 @@ def run_cell(cell: Cell, design: Design, cohort: dict, world_params: dict) -> li
     sim = _guarded({**base, "estimator": "simIMU"}, _simimu_row, rec, mk, truth)
     rows = [sim]
     for o in design.orientations_of(cell.block):
-        row = _guarded({**base, "estimator": "IMU", "orientation": o}, _imu_row, rec, o,
-                       (t0, t1), t_frames, truth)  # fmt: skip
+        row = _guarded(
+            {**base, "estimator": "IMU", "orientation": o},
+            _imu_row,
+            rec,
+            o,
+            (t0, t1),
+            t_frames,
+            truth,
+        )
         row["e_axis_deg"] = sim["e_axis_deg"]
         rows.append(row)
     return rows

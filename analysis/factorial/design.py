@@ -69,7 +69,7 @@ FACTORS: dict[str, tuple[str, object]] = {
         "thigh housing rotation about the medio-lateral axis at 60 deg of "
         "knee flexion, deg (None: the cohort's)",
         None,
-    ),  # fmt: skip
+    ),
     "thigh_anterior_gain": ("thigh STA site gain g: x (1 + g sin^2 alpha_T)", None),
 }
 
@@ -114,9 +114,17 @@ def _check_levels(name: str, levels, where: str) -> tuple:
     if not isinstance(levels, list) or not levels:
         raise InputError(where, "expected a non-empty list of levels")
     for v in levels:
-        ok = v in MOTIONS if name == "motion" else v in ("session", "trial") if name == "bias_scope" else (
-            isinstance(v, int | float) and not isinstance(v, bool) and v >= (-1.0 if "gain" in name else 0.0)
-        )  # fmt: skip
+        ok = (
+            v in MOTIONS
+            if name == "motion"
+            else v in ("session", "trial")
+            if name == "bias_scope"
+            else (
+                isinstance(v, int | float)
+                and not isinstance(v, bool)
+                and v >= (-1.0 if "gain" in name else 0.0)
+            )
+        )
         if not ok:
             raise InputError(where, f"bad level {v!r}")
     return tuple(levels)
@@ -179,9 +187,16 @@ def load_design(path: str | Path, name: str = "default") -> Design:
         blocks.append(block)
         if orient is not None:
             own.append((block[0], orient))
-    return Design(name, int(raw["design_seed"]), int(raw["trial"]),
-                  _orientations(raw["orientations"], f"{path}:orientations"), reps, tuple(blocks),
-                  str(d.get("description", "")), tuple(own))  # fmt: skip
+    return Design(
+        name,
+        int(raw["design_seed"]),
+        int(raw["trial"]),
+        _orientations(raw["orientations"], f"{path}:orientations"),
+        reps,
+        tuple(blocks),
+        str(d.get("description", "")),
+        tuple(own),
+    )
 
 
 def cells(design: Design) -> list[Cell]:

@@ -193,8 +193,10 @@ def _check_cluster(client, address: str) -> None:
     try:  # the scheduler unpickles the task graph: it needs the project too
         theirs = client.run_on_scheduler(code_fingerprint)
     except Exception as exc:  # whatever failed there (import, unpickling) is said in one line
-        raise InputError(address, f"the scheduler cannot import this project ({_reason(exc)}); "
-                         f"{_INSTALL} at this commit") from None  # fmt: skip
+        raise InputError(
+            address,
+            f"the scheduler cannot import this project ({_reason(exc)}); {_INSTALL} at this commit",
+        ) from None
     if theirs != mine:
         raise InputError(address, f"the scheduler runs {_OTHER_CODE}; {_INSTALL} at this commit")
     try:
@@ -239,8 +241,13 @@ def run_design(
     _prepare(out_dir, design, fp, len(all_cells))
     done = finished_cells(out_dir)
     todo = [c for c in all_cells if c.index not in done][: max_cells or None]
-    summary = {"n_cells": len(all_cells), "n_done_before": len(done), "n_computed": 0,
-               "wall_s": 0.0, "workers": 0}  # fmt: skip
+    summary = {
+        "n_cells": len(all_cells),
+        "n_done_before": len(done),
+        "n_computed": 0,
+        "wall_s": 0.0,
+        "workers": 0,
+    }
     if not todo:
         return summary
     t0 = time.perf_counter()
@@ -292,8 +299,17 @@ def _run_dask(inputs, todo, by_index, out_dir, cluster_spec, bar, summary):
         n_workers = len(client.scheduler_info()["workers"])
         d_f, c_f, w_f = (client.scatter(x, broadcast=True) for x in (design, cohort, world_params))
         keys = [f"factorial-cell-{c.index}" for c in todo]
-        futures = client.map(_task, todo, design=d_f, cohort=c_f, world_params=w_f, code=code,
-                             key=keys, pure=False, retries=2)  # fmt: skip
+        futures = client.map(
+            _task,
+            todo,
+            design=d_f,
+            cohort=c_f,
+            world_params=w_f,
+            code=code,
+            key=keys,
+            pure=False,
+            retries=2,
+        )
         for fut in as_completed(futures):
             index, rows = _result(fut, scheduler)
             _write_cell(out_dir, by_index[index], rows)

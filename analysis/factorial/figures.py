@@ -20,8 +20,9 @@ __all__ = ["surface_figure", "effects_figure"]
 
 
 def _heatmap(ax, tab: pd.DataFrame, title: str, xlabel: str, ylabel: str, vmin, vmax, cmap):
-    im = ax.imshow(tab.to_numpy(float), origin="lower", aspect="auto", cmap=cmap,
-                   vmin=vmin, vmax=vmax)  # fmt: skip
+    im = ax.imshow(
+        tab.to_numpy(float), origin="lower", aspect="auto", cmap=cmap, vmin=vmin, vmax=vmax
+    )
     ax.set_xticks(
         range(tab.shape[1]), [f"{c:g}" if isinstance(c, float) else str(c) for c in tab.columns]
     )
@@ -52,15 +53,31 @@ def surface_figure(df: pd.DataFrame):
         for k, wl in enumerate(wls):
             sel = place[place["wl_thigh"] == wl]
             tab = surface(sel, "rmse0_fixed_deg", "alpha_T_deg", "sta_scale")
-            im = _heatmap(axes[0, k], tab, f"(a) simIMU RMSE0, W/L {wl:g}", "STA x literature",
-                          "alpha_T (deg)", lo, hi, "viridis")  # fmt: skip
+            im = _heatmap(
+                axes[0, k],
+                tab,
+                f"(a) simIMU RMSE0, W/L {wl:g}",
+                "STA x literature",
+                "alpha_T (deg)",
+                lo,
+                hi,
+                "viridis",
+            )
         fig.colorbar(im, ax=axes[0, len(wls) - 1], label="RMSE0 (deg)")
     if len(room):
         lim = float(np.nanquantile(np.abs(room["excess_deg"]), 0.98))
         for k, mo in enumerate(motions):
             tab = surface(room[room["motion"] == mo], "excess_deg", "orientation", "mag_scale")
-            im = _heatmap(axes[1, k], tab, f"(b) IMU - simIMU RMSE0, {mo}", "disturbance x room",
-                          "", -lim, lim, "RdBu_r")  # fmt: skip
+            im = _heatmap(
+                axes[1, k],
+                tab,
+                f"(b) IMU - simIMU RMSE0, {mo}",
+                "disturbance x room",
+                "",
+                -lim,
+                lim,
+                "RdBu_r",
+            )
         fig.colorbar(im, ax=axes[1, len(motions) - 1], label="excess (deg)")
     for ax in axes.ravel():
         if not ax.has_data():
@@ -74,10 +91,22 @@ def effects_figure(effects: pd.DataFrame):
     e = effects.reset_index(drop=True)
     fig, ax = plt.subplots(figsize=(7.5, 0.32 * len(e) + 1.2))
     y = np.arange(len(e))[::-1]
-    ax.errorbar(e["difference"], y, xerr=[e["difference"] - e["ci_lo"], e["ci_hi"] - e["difference"]],
-                fmt="o", ms=3, color="k", ecolor="0.5", capsize=2)  # fmt: skip
-    labels = [f"{r.analysis}: {r.factor} {r.low:g} -> {r.high:g}" if isinstance(r.low, float)
-              else f"{r.analysis}: {r.factor} {r.low} -> {r.high}" for r in e.itertuples()]  # fmt: skip
+    ax.errorbar(
+        e["difference"],
+        y,
+        xerr=[e["difference"] - e["ci_lo"], e["ci_hi"] - e["difference"]],
+        fmt="o",
+        ms=3,
+        color="k",
+        ecolor="0.5",
+        capsize=2,
+    )
+    labels = [
+        f"{r.analysis}: {r.factor} {r.low:g} -> {r.high:g}"
+        if isinstance(r.low, float)
+        else f"{r.analysis}: {r.factor} {r.low} -> {r.high}"
+        for r in e.itertuples()
+    ]
     ax.set_yticks(y, labels, fontsize=7)
     ax.axvline(0.0, color="0.7", lw=0.8)
     ax.set_xlabel("effect on the response (deg): highest minus lowest level, 95 % CI")

@@ -298,9 +298,23 @@ def _walk_parameters(p: Path, lay: C3dLayout) -> None:
 
 #: parameters that ezc3d reads as numbers (characters there crash ezc3d 1.7.2)
 _NUMERIC = {
-    "USED", "SCALE", "RATE", "DATA_START", "FRAMES", "GEN_SCALE", "OFFSET", "BITS", "GAIN",
-    "RATIO", "TYPE", "ZERO", "CORNERS", "ORIGIN", "CHANNEL", "CAL_MATRIX",
-}  # fmt: skip
+    "USED",
+    "SCALE",
+    "RATE",
+    "DATA_START",
+    "FRAMES",
+    "GEN_SCALE",
+    "OFFSET",
+    "BITS",
+    "GAIN",
+    "RATIO",
+    "TYPE",
+    "ZERO",
+    "CORNERS",
+    "ORIGIN",
+    "CHANNEL",
+    "CAL_MATRIX",
+}
 _CHAR = {"LABELS", "DESCRIPTIONS", "UNITS", "FORMAT"}
 _CORE_GROUPS = {"POINT", "ANALOG", "FORCE_PLATFORM", "ROTATION"}
 #: scalars ezc3d reads as ``values[0]`` (an empty one is read out of bounds)

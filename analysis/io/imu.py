@@ -155,9 +155,10 @@ def detect_imu_format(path: str | Path, *, columns=None) -> str:
     if is_xsens_text(text):
         return "xsens-txt"
     raise InputError(
-        p, "not a recognised IMU file (APDM .h5 or CSV, Xsens .txt, OpenSim .sto, C3D); for "
+        p,
+        "not a recognised IMU file (APDM .h5 or CSV, Xsens .txt, OpenSim .sto, C3D); for "
         "another table give a column map (columns=, --columns map.yaml)",
-    )  # fmt: skip
+    )
 
 
 def _looks_c3d(p: Path, head: bytes) -> bool:
@@ -237,9 +238,15 @@ def _c3d_with_map(p: Path, md, names, notes, columns) -> tuple[dict, dict]:
         k = keys[resolve_sensor(p, keys, want)]
         spec = cmap["sensors"][k.name]
         series[want] = column_map_series(
-            where, k.name, spec, md.analog, md.analog_time_s, units=md.analog_units,
-            what=f"{p} (analog channels)", notes=notes,
-        )  # fmt: skip
+            where,
+            k.name,
+            spec,
+            md.analog,
+            md.analog_time_s,
+            units=md.analog_units,
+            what=f"{p} (analog channels)",
+            notes=notes,
+        )
         info[want] = ImuSensorInfo(k.sensor_id, k.name, float(md.analog_rate_hz), "c3d", str(p))
     return series, info
 

@@ -583,13 +583,19 @@ def imu_files(manifest: pd.DataFrame, subject: str, trial: int | None = None) ->
             raise InputError(where, f"{what}: no {lacking[0]} row beside {kinds[0]}")
         paths = [resolve_path(manifest, str(r.iloc[0]["path"])) for r in rows]
         keys = ["thigh", "shank"] if form == "imu_pair" else [""]
-        markers = manifest_file(manifest, "static_c3d" if trial is None else "markers_c3d",
-                                subject, trial)  # fmt: skip
+        markers = manifest_file(
+            manifest, "static_c3d" if trial is None else "markers_c3d", subject, trial
+        )
         same = markers is not None and form != "imu_pair" and _same(markers, paths[0])
         return ImuFiles(
-            form, dict(zip(keys, paths, strict=True)), tuple(kinds), _one_rate(rows, where, what),
-            _columns_map(manifest, subject, trial), same, where,
-        )  # fmt: skip
+            form,
+            dict(zip(keys, paths, strict=True)),
+            tuple(kinds),
+            _one_rate(rows, where, what),
+            _columns_map(manifest, subject, trial),
+            same,
+            where,
+        )
     return None
 
 

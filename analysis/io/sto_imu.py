@@ -128,10 +128,11 @@ def _read_table(p: Path, signal: str) -> _Table:
     if not signal:
         if dtype != "Quaternion":
             raise InputError(
-                p, f"cannot tell which quantity this {dtype or 'untyped'} table holds: name it "
+                p,
+                f"cannot tell which quantity this {dtype or 'untyped'} table holds: name it "
                 "<trial>_orientations.sto, _angular_velocity.sto, _linear_accelerations.sto or "
                 "_magnetic_heading.sto",
-            )  # fmt: skip
+            )
         signal = "quat"
     if dtype and dtype != _DATA_TYPE[signal]:
         raise InputError(

@@ -174,9 +174,10 @@ def _column_names(p: Path, line: str, sep: str) -> list[str]:
         cols.pop()
     if not _KNOWN & set(cols):
         raise InputError(
-            p, f"not an Xsens export: the column line has none of PacketCounter, Acc_X, Gyr_X, "
+            p,
+            f"not an Xsens export: the column line has none of PacketCounter, Acc_X, Gyr_X, "
             f"Quat_q0, Mat[1][1], Roll ({line[:60]!r})",
-        )  # fmt: skip
+        )
     dup = sorted({c for c in cols if cols.count(c) > 1 and c})
     if dup:
         raise InputError(f"{p}:{dup[0]}", "column appears twice")
@@ -459,9 +460,11 @@ def _acc(t: XsensTable, rate: float, notes: list[str]) -> np.ndarray | None:
     free = [c for c in t.columns if c.startswith("FreeAcc_")]
     if free:
         read_note(
-            notes, t.path, f"{', '.join(free)} (Earth-frame acceleration without gravity) not "
+            notes,
+            t.path,
+            f"{', '.join(free)} (Earth-frame acceleration without gravity) not "
             "read: the accelerometer signal is Acc_X..Z" + ("" if acc is not None else ", absent"),
-        )  # fmt: skip
+        )
     if acc is None and t.get(_DV) is not None:
         read_note(notes, t.path, f"no Acc_X..Z: specific force from dv[1..3] x {rate:g} Hz")
         return t.get(_DV) * rate
@@ -493,9 +496,11 @@ def xsens_series(t: XsensTable, time_s: np.ndarray, rate_hz: float, notes: list[
     mag = t.get(_MAG)
     if mag is not None:
         read_note(
-            notes, t.path, f"Mag_X..Z in Xsens arbitrary units (1 = the field at calibration) "
+            notes,
+            t.path,
+            f"Mag_X..Z in Xsens arbitrary units (1 = the field at calibration) "
             f"read as x {XSENS_MAG_UT_PER_AU:g} uT (a nominal Earth field)",
-        )  # fmt: skip
+        )
         mag = mag * XSENS_MAG_UT_PER_AU
     return ImuSeries(
         time_s,

@@ -255,9 +255,14 @@ def fit_random_intercept(
     is dropped): ``terms`` are column names or ``(a, b)`` / ``"a:b"`` interactions.
     """
     return backward_eliminate(
-        data, response, main_effects=(), interactions=(), group=group, alpha_remove=None,
+        data,
+        response,
+        main_effects=(),
+        interactions=(),
+        group=group,
+        alpha_remove=None,
         _terms=[_term_name(t) for t in terms],
-    )  # fmt: skip
+    )
 
 
 def nakagawa_r2(fit) -> tuple[float, float]:

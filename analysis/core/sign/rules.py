@@ -492,9 +492,13 @@ def seated_knee_sign_evidence(
         ref, what = timeline.mask("walking") & np.isfinite(th), "walking"
     if sit.sum() / rate < MIN_TASK_S or ref.sum() / rate < MIN_TASK_S:
         return SignEvidence(
-            rule, 0, False, 0.0, "deg", f"{sit.sum() / rate:.1f} s sitting, "
-            f"{ref.sum() / rate:.1f} s {what}: not both",
-        )  # fmt: skip
+            rule,
+            0,
+            False,
+            0.0,
+            "deg",
+            f"{sit.sum() / rate:.1f} s sitting, {ref.sum() / rate:.1f} s {what}: not both",
+        )
     d = float(wrap_deg(circular_median_deg(th[sit]) - circular_median_deg(th[ref])))
     detail = (
         f"knee angle seated ({sit.sum() / rate:.1f} s) minus {what} ({ref.sum() / rate:.1f} s): "

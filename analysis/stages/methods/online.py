@@ -137,9 +137,12 @@ def online_example_trial(
     if raw is None:
         return {}
     est = flexion_from_imus(
-        raw["thigh"], raw["shank"], MethodOptions(frame=params["frame"], orientation=orientation),
-        span_s=(tr.start_s, tr.end_s), where=f"{tr.subject} trial {tr.trial}",
-    )  # fmt: skip
+        raw["thigh"],
+        raw["shank"],
+        MethodOptions(frame=params["frame"], orientation=orientation),
+        span_s=(tr.start_s, tr.end_s),
+        where=f"{tr.subject} trial {tr.trial}",
+    )
     return {**online_example(est), "label": f"{tr.subject} trial {tr.trial}, {orientation}"}
 
 
