@@ -410,9 +410,14 @@ def angle_from_motion(
         md = motion_markers(rec)
         static_md = None if static is None else motion_markers(static)
         time_s, res, info = angle_from_marker_data(
-            md, thigh, shank, options, lowpass_hz=lowpass_hz, source=str(rec.path),
+            md,
+            thigh,
+            shank,
+            options,
+            lowpass_hz=lowpass_hz,
+            source=str(rec.path),
             static_md=static_md,
-        )  # fmt: skip
+        )
         info["sha256"] = _sha256(rec.path)
         info["reading_notes"] = list(md.notes) + ([] if static_md is None else static_md.notes)
     else:
@@ -541,9 +546,13 @@ def _git_commit() -> str | None:
 
     try:
         r = subprocess.run(
-            ["git", "rev-parse", "HEAD"], cwd=Path(__file__).parent, capture_output=True,
-            text=True, timeout=10, check=False,
-        )  # fmt: skip
+            ["git", "rev-parse", "HEAD"],
+            cwd=Path(__file__).parent,
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=False,
+        )
     except (OSError, subprocess.SubprocessError):
         return None
     return r.stdout.strip() if r.returncode == 0 and r.stdout.strip() else None
@@ -572,6 +581,12 @@ def write_bids_derivative(
     s = knee_side(info, side)
     meta = method_sidecar(res, info, {"bids": str(deriv_root), "channel": f"knee_angle_{s}"})
     return write_knee_derivative(
-        deriv_root, source, time_s, res.flexion_deg, s, meta, generated_by,
+        deriv_root,
+        source,
+        time_s,
+        res.flexion_deg,
+        s,
+        meta,
+        generated_by,
         rate_hz=float(info["rate_hz"]),
-    )  # fmt: skip
+    )

@@ -38,11 +38,14 @@ def _med(fn, runs):
 
 
 def stages(path: Path, runs: int) -> list[tuple[str, float]]:
+    from dataclasses import replace
+
     from analysis.angle import write_outputs
     from analysis.core.axis.pca import flexion_from_axes, pca_axes
     from analysis.core.estimate import _imu_datum, pair_imu_clocks
     from analysis.core.kinematics.geometry import geometry_from_accelerometers
     from analysis.core.kinematics.rotations import quat_wxyz_to_matrix
+    from analysis.core.kinematics.segments import PairedSegments
     from analysis.core.motion.classify import classify_motion, motion_inputs_from_orientations
     from analysis.core.motion.decimate import classify_motion_decimated
     from analysis.core.options import MethodOptions
@@ -66,29 +69,30 @@ def stages(path: Path, runs: int) -> list[tuple[str, float]]:
     out.append(("PCA (eq. 1)", t))
     t, (theta, _, _) = _med(lambda: flexion_from_axes(d_a, d_b, ax.axis_a, ax.axis_b), runs)
     out.append(("angle (eqs. 2-3)", t))
-    t, geom = _med(lambda: geometry_from_accelerometers(
-        d_a, a.gyro_rad_s, a.acc_m_s2, d_b, b.gyro_rad_s, b.acc_m_s2, rate), runs)  # fmt: skip
-    out.append(("joint geometry (accelerometers)", t))
-    inputs = motion_inputs_from_orientations(
-        d_a, d_b, a.gyro_rad_s, b.gyro_rad_s, ax.axis_a, ax.axis_b, theta,
-        acc_a_m_s2=a.acc_m_s2, acc_b_m_s2=b.acc_m_s2, u_a=geom.u_a, u_b=geom.u_b,
+    seg = PairedSegments.from_quaternions(
+        a.quat_wxyz, b.quat_wxyz, a.gyro_rad_s, b.gyro_rad_s, d_g_a=d_a, d_g_b=d_b,
+        rate_hz=float(rate), acc_thigh_m_s2=a.acc_m_s2, acc_shank_m_s2=b.acc_m_s2,
     )  # fmt: skip
+    t, geom = _med(lambda: geometry_from_accelerometers(seg), runs)
+    out.append(("joint geometry (accelerometers)", t))
+    seg = replace(seg, geometry=geom)
+    inputs = motion_inputs_from_orientations(seg, ax.axis_a, ax.axis_b, theta)
     t, motion = _med(lambda: classify_motion(inputs, float(rate)), runs)
     out.append(("motion classes, full rate (what the method runs)", t))
     t, _ = _med(lambda: classify_motion_decimated(inputs, float(rate)), runs)
     out.append(("motion classes, decimated (not switched on)", t))
     from analysis.core.kinematics.geometry import straight_leg_angle
 
-    t, _ = _med(lambda: flexion_sign(
-        theta, ax.axis_b, ax.axis_b_g, b.gyro_rad_s, d_a, d_b,
-        straight_leg_angle(geom, *flexion_from_axes(d_a, d_b, ax.axis_a, ax.axis_b)[1:]),
-        geom, float(rate), motion), runs)  # fmt: skip
+    def sign():
+        theta0 = straight_leg_angle(geom, *flexion_from_axes(d_a, d_b, ax.axis_a, ax.axis_b)[1:])
+        return flexion_sign(seg, theta, theta0, ax.axis_b, ax.axis_b_g, motion)
+
+    t, _ = _med(sign, runs)
     out.append(("sign (every rule; includes a second eq. 2-3)", t))
     from analysis.core.estimate import flexion_from_imus
 
     est = flexion_from_imus(a, b)
-    t, _ = _med(lambda: _imu_datum(
-        est.result, a, b, d_a, d_b, float(rate), geom, MethodOptions(), "bench"), runs)  # fmt: skip
+    t, _ = _med(lambda: _imu_datum(est.result, seg, a.time_s, MethodOptions(), "bench", None), runs)
     out.append(("datum", t))
     from analysis.angle import angle_from_imu
 

@@ -61,7 +61,7 @@ def cycle() -> dict:
     ``rate_hz`` and ``sensor_id``; segments joined end to end (their headings differ, as the
     segments of a day do)."""
     from analysis.cohort.generate import load_params
-    from analysis.cohort.recording import simulate_recording
+    from analysis.cohort.recording import TrialOverrides, simulate_recording
     from analysis.cohort.world import load_world_params
     from analysis.layout import PARAMS_DIR
 
@@ -71,9 +71,9 @@ def cycle() -> dict:
         world_path = ROOT / world_path
     wp = {**load_world_params(world_path), "seed": int(params["seed"])}
     recs = [simulate_recording(params, wp, SUBJECT, t) for t in TUG_TRIALS]
-    recs.append(simulate_recording(params, wp, SUBJECT, 10, kind="sts"))
-    recs.append(simulate_recording(params, wp, SUBJECT, 9, kind="walk"))
-    recs.append(simulate_recording(params, wp, SUBJECT, 0, with_imu=True))
+    recs.append(simulate_recording(params, wp, SUBJECT, 10, overrides=TrialOverrides(kind="sts")))
+    recs.append(simulate_recording(params, wp, SUBJECT, 9, overrides=TrialOverrides(kind="walk")))
+    recs.append(simulate_recording(params, wp, SUBJECT, 0, overrides=TrialOverrides(with_imu=True)))
     rate = float(recs[0].sensors["thigh"]["rate_hz"])
     n_rec = [min(len(r.sensors[p]["time_us"]) for p in ("thigh", "shank")) for r in recs]
     # each segment turned about the vertical so that it starts at the heading the previous

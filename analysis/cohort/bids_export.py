@@ -72,10 +72,13 @@ def _imu_channels(sensors: dict) -> pd.DataFrame:
             ("GYRO", "rad/s", "xyz"),
             ("MAGN", "uT", "xyz"),
         ):
-            rows += [(f"{point}_{kind.lower()}_{c}", c, kind, point, unit, label.lower())
-                     for c in comps]  # fmt: skip
-        rows += [(f"{point}_{q}", q, "ORNT", point, "n/a", label.lower())
-                 for q in ("quat_w", "quat_x", "quat_y", "quat_z")]  # fmt: skip
+            rows += [
+                (f"{point}_{kind.lower()}_{c}", c, kind, point, unit, label.lower()) for c in comps
+            ]
+        rows += [
+            (f"{point}_{q}", q, "ORNT", point, "n/a", label.lower())
+            for q in ("quat_w", "quat_x", "quat_y", "quat_z")
+        ]
     cols = ["name", "component", "type", "tracked_point", "units", "placement"]
     return pd.DataFrame(rows, columns=cols)
 
@@ -134,9 +137,17 @@ def export_cohort(manifest_path: str | Path, out: str | Path, world_params: dict
                 md = read_c3d(resolve_path(man, mrow["path"], manifest_path.parent))
                 pts = md.points_mm.reshape(md.n_frames, -1)
                 ch = _marker_channels(md.labels)
-                meta = _sidecar(task, md.rate_hz, "Vicon (simulated)", {"POS": len(ch)},
-                                {"Manufacturer": "synthetic (analysis.cohort)",
-                                 "TrackedPointsCount": len(md.labels), "SpatialAxes": "FLU"})  # fmt: skip
+                meta = _sidecar(
+                    task,
+                    md.rate_hz,
+                    "Vicon (simulated)",
+                    {"POS": len(ch)},
+                    {
+                        "Manufacturer": "synthetic (analysis.cohort)",
+                        "TrackedPointsCount": len(md.labels),
+                        "SpatialAxes": "FLU",
+                    },
+                )
                 opt = write_motion(folder, {**ent, "tracksys": "optical"}, ch, pts, meta)
                 n_rec += 1
                 imu_rows = rows[rows["kind"] == kind_i]

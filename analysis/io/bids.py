@@ -216,9 +216,14 @@ def _read_samples(p: Path, n_channels: int, channels: Path) -> np.ndarray:
         raise InputError(f"{p}:columns", f"line {i + 1} has {counts[i]} fields for {n_channels}")
     try:
         df = pd.read_csv(
-            io.StringIO("\n".join(lines)), sep="\t", header=None, dtype=np.float64,
-            na_values=["n/a"], keep_default_na=False, engine="c",
-        )  # fmt: skip
+            io.StringIO("\n".join(lines)),
+            sep="\t",
+            header=None,
+            dtype=np.float64,
+            na_values=["n/a"],
+            keep_default_na=False,
+            engine="c",
+        )
     except ValueError:
         raw = pd.read_csv(io.StringIO("\n".join(lines)), sep="\t", header=None, dtype=str)
         num = raw.apply(pd.to_numeric, errors="coerce")
@@ -335,10 +340,11 @@ def imu_series(rec: MotionRecording, point: str, notes: list[str]) -> ImuSeries:
                 read_note(notes, rec.channels_path, why)
         else:
             read_note(
-                notes, rec.channels_path,
+                notes,
+                rec.channels_path,
                 f"{point}: ORNT as Euler angles ({', '.join(ornt['component'])}) is not read "
                 "(no rotation order this method can trust); give quat_w..quat_z",
-            )  # fmt: skip
+            )
     if quat is not None:
         quat = quat / np.linalg.norm(quat, axis=1, keepdims=True)
     gyro = got["gyro"]
@@ -400,9 +406,13 @@ def motion_markers(rec: MotionRecording) -> MarkerData:
                 )
             out[:, j, a] = rec.data[:, int(row.index[0])] * UNIT_TO_MM[unit]
     return MarkerData(
-        points, out, rec.rate_hz, source=str(rec.path), start_time_s=float(rec.time_s[0]),
+        points,
+        out,
+        rec.rate_hz,
+        source=str(rec.path),
+        start_time_s=float(rec.time_s[0]),
         notes=list(rec.notes),
-    )  # fmt: skip
+    )
 
 
 # ----------------------------------------------------------------------------- sessions
@@ -478,9 +488,13 @@ def write_motion(
     stem = motion_stem(entities)
     folder.mkdir(parents=True, exist_ok=True)
     body = pd.DataFrame(data).to_csv(
-        sep="\t", header=False, index=False, na_rep="n/a", float_format=float_format,
+        sep="\t",
+        header=False,
+        index=False,
+        na_rep="n/a",
+        float_format=float_format,
         lineterminator="\n",
-    )  # fmt: skip
+    )
     atomic_write_text(folder / f"{stem}_motion.tsv", body)
     atomic_write_text(
         folder / f"{stem}_channels.tsv", channels.to_csv(sep="\t", index=False, lineterminator="\n")

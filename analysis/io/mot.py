@@ -278,7 +278,10 @@ def write_knee_mot(
         {"time": np.asarray(time_s, float), column: np.asarray(flexion_deg, float)}
     )
     return write_mot(
-        path, table, name="knee_flexion", in_degrees=True,
+        path,
+        table,
+        name="knee_flexion",
+        in_degrees=True,
         comments=["knee flexion from IMUs, McGrath Fineman and Stirling (2018) PCA method"],
         decimals=6,
-    )  # fmt: skip
+    )
