@@ -33,6 +33,8 @@ from __future__ import annotations
 from pathlib import Path
 
 __all__ = [
+    "bids_dir",
+    "bids_exported_path",
     "ROOT",
     "PACKAGE_DIR",
     "PARAMS_DIR",
@@ -165,6 +167,16 @@ def factorial_done_path(build_dir: str | Path, design: str) -> Path:
 def cohort_dir(build_dir: str | Path) -> Path:
     """Where ``make data`` writes the embedded synthetic cohort."""
     return Path(build_dir) / "data" / "synthetic"
+
+
+def bids_dir(build_dir: str | Path) -> Path:
+    """Where ``make data-bids`` writes the cohort as a BIDS-Motion dataset (docs/bids.md)."""
+    return Path(build_dir) / "bids" / "cohort"
+
+
+def bids_exported_path(build_dir: str | Path) -> Path:
+    """Stamp written when the BIDS export of the cohort is complete (the make target)."""
+    return Path(build_dir) / "bids" / ".cohort-exported"
 
 
 def recording_stem(subject: str, trial: int) -> str:

@@ -113,6 +113,8 @@ def _layout_candidates(build: Path, parts: tuple[str, ...], stem: str) -> list[P
         return [layout.notebook_path(build, parts[1], stem)]
     if parts[0] == "factorial":
         return [layout.factorial_done_path(build, parts[1])]
+    if parts[0] == "bids":
+        return [layout.bids_exported_path(build)]
     return []
 
 
@@ -132,6 +134,7 @@ def test_layout_names_are_the_makefile_targets(db):
     )
     named = {layout.make_dir(build) / "trials.mk", layout.make_dir(build) / "deps.mk"}
     named.add(layout.cohort_dir(build) / ".generated")
+    named.add(layout.bids_exported_path(build))
     for s in SUBJECTS:
         named |= {layout.scaled_model_path(build, s), layout.ik_summary_path(build, s)}
         for nb, (stage, suffixes) in PER_SUBJECT_STAGES.items():
