@@ -11,12 +11,13 @@ from __future__ import annotations
 import difflib
 import re
 import warnings
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from analysis.core.sensors.imu import ImuSeries
 from analysis.errors import InputError
 from analysis.files import check_input_file
 
@@ -481,3 +482,43 @@ def _raise_bad_cell(where, lines, kw, columns, first_line) -> None:
     i, j = (int(v[0]) for v in np.nonzero(bad))
     col = columns[j] if j < len(columns) else f"field {j + 1}"
     raise InputError(f"{where}:{col}", f"line {first_line + i}: not a number: {raw.iat[i, j]!r}")
+
+
+# ----------------------------------------------------------------------------- IMU records
+# What every IMU reader returns (re-exported by analysis.io.imu, the one way in), here so that
+# a reader that io/imu dispatches to (io/bids) can build them without importing io/imu.
+@dataclass(frozen=True)
+class ImuSensorInfo:
+    """What a recording says about one sensor: ``sensor_id`` (serial number or device ID;
+    the label when the format has none), ``label`` (the file's name for it), ``rate_hz``,
+    the ``format`` and ``path`` of the file it came from."""
+
+    sensor_id: str
+    label: str
+    rate_hz: float
+    format: str
+    path: str
+
+
+@dataclass(frozen=True)
+class ImuRecording:
+    """The sensors of one IMU recording (:mod:`analysis.io.imu`'s docstring): ``sensors``
+    {name: ImuSeries} and
+    ``info`` {name: ImuSensorInfo} keyed by the names asked for (or every sensor's name),
+    ``notes`` (the reading notes, each also emitted as a ReadWarning), ``format`` (one of
+    :data:`analysis.io.imu.IMU_FORMATS`) and ``clock`` (how ``time_s`` was made)."""
+
+    sensors: Mapping[str, ImuSeries]
+    info: Mapping[str, ImuSensorInfo]
+    notes: tuple[str, ...]
+    format: str
+    clock: str
+
+    def __getitem__(self, name: str) -> ImuSeries:
+        """The series of the sensor keyed ``name``."""
+        return self.sensors[name]
+
+    @property
+    def names(self) -> list[str]:
+        """The keys of :attr:`sensors`, in reading order."""
+        return list(self.sensors)

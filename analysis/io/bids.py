@@ -58,6 +58,8 @@ from analysis.errors import InputError
 from analysis.files import atomic_write_text, check_input_file
 from analysis.io._common import (
     UNIT_TO_MM,
+    ImuRecording,
+    ImuSensorInfo,
     MarkerData,
     SensorKey,
     imu_unit_factor,
@@ -65,13 +67,13 @@ from analysis.io._common import (
     read_text,
     resolve_sensor,
 )
-from analysis.io.imu import ImuRecording, ImuSensorInfo
 
 __all__ = [
     "BIDS_VERSION",
     "CHANNEL_COLUMNS",
     "MotionRecording",
     "find_motion",
+    "motion_acq_time",
     "motion_entities",
     "motion_imu",
     "motion_markers",
@@ -250,6 +252,16 @@ def _scans_acq_time(tsv: Path, ent: Mapping[str, str]) -> datetime | None:
         return datetime.fromisoformat(text)
     except ValueError:
         raise InputError(f"{scans}:acq_time", f"{rel}: not a BIDS date-time: {text!r}") from None
+
+
+def motion_acq_time(path: str | Path) -> datetime | None:
+    """The ``acq_time`` (its first sample's, ``scans.tsv``) of a ``_motion.tsv``, without reading
+    the samples; None when the file is not a BIDS-Motion recording or its scans file gives
+    none (what the ingest's ``acq_time`` sync needs of both files of a trial)."""
+    p = Path(path)
+    if not p.name.endswith("_motion.tsv") or not p.is_file():
+        return None
+    return _scans_acq_time(p, motion_entities(p))
 
 
 def read_motion(path: str | Path, notes: list[str] | None = None) -> MotionRecording:

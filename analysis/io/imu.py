@@ -17,6 +17,7 @@ sensors of the recording on one clock), per-sensor information and the reading n
   ``opensim-sto``  OpenSim / OpenSense ``.sto`` IMU tables        :mod:`analysis.io.sto_imu`
   ``c3d``          IMU channels in a C3D file's analog section   :mod:`analysis.io.c3d_imu`
   ``table``        any CSV/TSV (or C3D) with a column map        :mod:`analysis.io.imu_table`
+  ``bids-motion``  a BIDS-Motion ``*_motion.tsv`` (+ siblings)   :mod:`analysis.io.bids`
   ===============  ============================================  ===========================
 
 * :func:`read_imu_files` - one Xsens file per sensor, ``{"thigh": f1, "shank": f2}``, their
@@ -49,14 +50,14 @@ from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 
 from analysis.core.sensors.imu import ImuSeries
 from analysis.errors import InputError
 from analysis.files import check_input_file
-from analysis.io._common import SensorKey, read_text, resolve_sensor
+from analysis.io._common import ImuRecording, ImuSensorInfo, SensorKey, read_text, resolve_sensor
 from analysis.io.apdm_csv import apdm_sensor_keys, is_apdm_csv, read_apdm_csv
+from analysis.io.bids import motion_imu, read_motion
 from analysis.io.c3d import read_c3d
 from analysis.io.c3d_imu import read_c3d_imu
 from analysis.io.imu_table import (
@@ -83,44 +84,8 @@ __all__ = [
 ]
 
 #: format names of :func:`read_imu` (module docstring)
-IMU_FORMATS = ("apdm-h5", "xsens-txt", "apdm-csv", "opensim-sto", "c3d", "table")
+IMU_FORMATS = ("apdm-h5", "xsens-txt", "apdm-csv", "opensim-sto", "c3d", "table", "bids-motion")
 _HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
-
-
-@dataclass(frozen=True)
-class ImuSensorInfo:
-    """What a recording says about one sensor: ``sensor_id`` (serial number or device ID;
-    the label when the format has none), ``label`` (the file's name for it), ``rate_hz``,
-    the ``format`` and ``path`` of the file it came from."""
-
-    sensor_id: str
-    label: str
-    rate_hz: float
-    format: str
-    path: str
-
-
-@dataclass(frozen=True)
-class ImuRecording:
-    """The sensors of one IMU recording (module docstring): ``sensors`` {name: ImuSeries} and
-    ``info`` {name: ImuSensorInfo} keyed by the names asked for (or every sensor's name),
-    ``notes`` (the reading notes, each also emitted as a ReadWarning), ``format`` (one of
-    :data:`IMU_FORMATS`) and ``clock`` (how ``time_s`` was made)."""
-
-    sensors: Mapping[str, ImuSeries]
-    info: Mapping[str, ImuSensorInfo]
-    notes: tuple[str, ...]
-    format: str
-    clock: str
-
-    def __getitem__(self, name: str) -> ImuSeries:
-        """The series of the sensor keyed ``name``."""
-        return self.sensors[name]
-
-    @property
-    def names(self) -> list[str]:
-        """The keys of :attr:`sensors`, in reading order."""
-        return list(self.sensors)
 
 
 # ----------------------------------------------------------------------------- detection
@@ -129,10 +94,37 @@ def detect_imu_format(path: str | Path, *, columns=None) -> str:
     (``apdm-h5``), a C3D header (``c3d``, also with a column map), then for a text file
     ``table`` whenever a column map is given (the map says how to read it), else an APDM
     ``Test Name:`` or ``Format=`` first line (``apdm-csv``), an ``endheader`` line
-    (``opensim-sto``), an Xsens ``//`` header or Xsens column names (``xsens-txt``). A
-    one-line InputError naming the file otherwise (also for a column map given with an
-    HDF5 file)."""
+    (``opensim-sto``), an Xsens ``//`` header or Xsens column names (``xsens-txt``); a file
+    named ``*_motion.tsv`` is BIDS-Motion (``bids-motion``: its ``_channels.tsv`` says what
+    the columns are). A one-line InputError naming the file otherwise (also for a column map
+    given with an HDF5 or BIDS-Motion file)."""
     p = check_input_file(path)
+    fmt = _format_without_text(p, columns)
+    if fmt is not None:
+        return fmt
+    text = read_text(p, "an IMU text file")[:65536]
+    if is_apdm_csv(text):
+        return "apdm-csv"
+    if any(ln.strip().lower() == "endheader" for ln in text.split("\n")[:200]):
+        return "opensim-sto"
+    if is_xsens_text(text):
+        return "xsens-txt"
+    raise InputError(
+        p, "not a recognised IMU file (APDM .h5 or CSV, Xsens .txt, OpenSim .sto, C3D); for "
+        "another table give a column map (columns=, --columns map.yaml)",
+    )  # fmt: skip
+
+
+def _format_without_text(p: Path, columns) -> str | None:
+    """The format found from the name or the first bytes (:func:`detect_imu_format`): BIDS-Motion,
+    HDF5, C3D, or ``table`` for any other text file with a column map; None when the text
+    decides."""
+    if p.name.endswith("_motion.tsv"):
+        if columns is not None:
+            raise InputError(
+                p, "a BIDS-Motion file: its _channels.tsv names the columns, not a map"
+            )
+        return "bids-motion"
     with open(p, "rb") as fh:
         head = fh.read(65536)
     if head.startswith(_HDF5_SIGNATURE):
@@ -145,19 +137,7 @@ def detect_imu_format(path: str | Path, *, columns=None) -> str:
         raise InputError(
             p, "not an IMU file this compendium reads (a binary file, not HDF5 or C3D)"
         )
-    if columns is not None:
-        return "table"
-    text = read_text(p, "an IMU text file")[:65536]
-    if is_apdm_csv(text):
-        return "apdm-csv"
-    if any(ln.strip().lower() == "endheader" for ln in text.split("\n")[:200]):
-        return "opensim-sto"
-    if is_xsens_text(text):
-        return "xsens-txt"
-    raise InputError(
-        p, "not a recognised IMU file (APDM .h5 or CSV, Xsens .txt, OpenSim .sto, C3D); for "
-        "another table give a column map (columns=, --columns map.yaml)",
-    )  # fmt: skip
+    return "table" if columns is not None else None
 
 
 def _looks_c3d(p: Path, head: bytes) -> bool:
@@ -252,6 +232,13 @@ def _table(p: Path, names, notes, columns) -> tuple[dict, dict, str]:
     return {n: s.series for n, s in got.items()}, info, "the table's time column (or row / rate_hz)"
 
 
+def _bids(p: Path, names, notes) -> tuple[dict, dict, str]:
+    rec = read_motion(p, notes)
+    got = motion_imu(rec, names)
+    notes.extend(got.notes[len(rec.notes) :])
+    return dict(got.sensors), dict(got.info), got.clock
+
+
 # ----------------------------------------------------------------------------- public
 def read_imu(
     path: str | Path,
@@ -262,8 +249,8 @@ def read_imu(
     rate_hz: float | None = None,
 ) -> ImuRecording:
     """Read an IMU recording (module docstring): a multi-sensor file (Opal ``.h5``, APDM
-    CSV, OpenSim ``.sto`` tables, a C3D file's analog IMU channels, a plain table with a
-    column map ``columns``) or one Xsens export. ``names``: the sensors asked for (None:
+    CSV, OpenSim ``.sto`` tables, a C3D file's analog IMU channels, a BIDS-Motion
+    ``_motion.tsv``, a plain table with a column map ``columns``) or one Xsens export. ``names``: the sensors asked for (None:
     every sensor). ``rate_hz`` overrides an Xsens file's sample rate (used there only).
     Notes are appended to ``notes`` and kept in :attr:`ImuRecording.notes`. Bad input is a
     one-line InputError naming the file or ``file:field``."""
@@ -286,6 +273,8 @@ def read_imu(
         series, info, clock = _sto(p, names, notes)
     elif fmt == "c3d":
         series, info, clock = _c3d(p, names, notes, columns)
+    elif fmt == "bids-motion":
+        series, info, clock = _bids(p, names, notes)
     else:
         series, info, clock = _table(p, names, notes, columns)
     return ImuRecording(series, info, tuple(notes[start:]), fmt, clock)

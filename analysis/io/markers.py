@@ -1,7 +1,9 @@
-"""Marker files of either format: one reader that dispatches on the extension (C3D or TRC).
+"""Marker files of any format: one reader that dispatches on the name (C3D, TRC, BIDS-Motion).
 
 Returns :class:`MarkerData` (mm, lab frame as stored, NaN gaps) from
-:func:`analysis.io.c3d.read_c3d` or :func:`analysis.io.trc.read_trc`. This module is where code
+:func:`analysis.io.c3d.read_c3d`, :func:`analysis.io.trc.read_trc` or, for a BIDS-Motion
+``*_motion.tsv``, :func:`analysis.io.bids.motion_markers` (its ``POS`` channels, one marker
+per ``tracked_point``). This module is where code
 outside :mod:`analysis.io` imports the shared reading pieces from: :class:`MarkerData` (with
 label resolution, :meth:`MarkerData.resolve_label` / :meth:`MarkerData.resolve_labels`),
 :class:`ReadWarning` (legal but unusual files, also listed in ``MarkerData.notes``). The
@@ -22,6 +24,7 @@ from analysis.io._common import (
     MarkerData,
     ReadWarning,
 )
+from analysis.io.bids import motion_markers, read_motion
 from analysis.io.c3d import read_c3d
 from analysis.io.trc import read_trc
 
@@ -34,19 +37,23 @@ __all__ = [
 
 
 def read_markers(path: str | Path) -> MarkerData:
-    """Read a marker file, choosing the reader by extension (``.c3d`` or ``.trc``).
+    """Read a marker file, choosing the reader by extension (``.c3d`` or ``.trc``) or, for a
+    BIDS-Motion ``*_motion.tsv``, its ``POS`` channels (:func:`analysis.io.bids.motion_markers`).
 
     Positions come back in millimetres whatever the file's units (docs/architecture.md).
     InputError for a missing file, a directory or any other extension.
     """
     p = check_input_file(path)
     ext = p.suffix.lower()
+    if p.name.endswith("_motion.tsv"):
+        return motion_markers(read_motion(p))
     if ext == ".c3d":
         return read_c3d(p)
     if ext == ".trc":
         return read_trc(p)
     raise InputError(
-        p, f"unsupported marker file type {ext or '(no extension)'!r}; expected .c3d or .trc"
+        p,
+        f"unsupported marker file type {ext or '(no extension)'!r}; expected .c3d, .trc or a BIDS-Motion _motion.tsv",
     )
 
 
