@@ -33,7 +33,7 @@ class IngestedTrial:
         signal the IMU file does not have (e.g. no onboard orientation in a C3D file's analog
         channels) is absent from the dict. Empty when the IMU data are missing or unusable.
     start_s, end_s : trial bounds (s, Vicon clock; NaN when they failed).
-    sync_method : "trigger", "xcorr", "same file" (the IMU channels of the trial's own C3D,
+    sync_method : "trigger", "xcorr", "acq_time" (BIDS-Motion), "same file" (the IMU channels of the trial's own C3D,
         on its clock) or "none"; lag_s : offset with ``t_vicon = t_imu_s - lag_s``, ``t_imu_s``
         the IMU clock (s since the Unix epoch for an Opal file, the reader's clock otherwise;
         :mod:`analysis.ingest.recording`; NaN when unknown); sync_quality : peak pooled

@@ -20,8 +20,9 @@
    IMU clock: the Opal epoch, else the reader's clock): IMU channels of the trial's own C3D
    are on the markers' clock (``sync_method`` ``"same file"``, lag 0); otherwise by the
    trigger for ``sync == "trigger"`` subjects (the Opal ``Trigger`` annotation against the
-   C3D ``Trigger`` channel), by |omega| vs |gyro| cross-correlation for the others; the
-   cross-correlation is computed in every case and its difference from the lag used is
+   C3D ``Trigger`` channel), by the two files' ``acq_time`` for ``sync == "acq_time"`` (a
+   BIDS-Motion study, :func:`_acq_time_sync`, docs/bids.md), by |omega| vs |gyro|
+   cross-correlation for the others; the cross-correlation is computed in every case and its difference from the lag used is
    reported (``sync_check_s``).
 5. detect incomplete data and diverging onboard orientation (:mod:`analysis.ingest.detectors`).
    The orientation checks are checks of the onboard filter the method uses: with
@@ -60,6 +61,7 @@ from analysis.ingest.detectors import (
 )
 from analysis.ingest.recording import SEGMENTS, Recording, read_recording
 from analysis.ingest.store import IngestedTrial, write_ingested
+from analysis.io.bids import motion_acq_time
 from analysis.io.manifest import (
     imu_files,
     read_manifest,
@@ -68,6 +70,9 @@ from analysis.io.manifest import (
     verify_manifest,
 )
 from analysis.io.markers import read_markers
+
+#: the ``sync`` of a subject (subjects.csv / parameters; module docstring, step 4)
+SYNC_METHODS = ("trigger", "xcorr", "acq_time")
 
 
 def _params(params: dict | None) -> dict:
@@ -118,9 +123,10 @@ def _subject_settings(manifest: pd.DataFrame, subject: str, p: dict) -> dict:
             info[k] = str(p[k])
         elif not info.get(k):
             raise InputError(f"{path}:{k}", f"missing for subject {subject}")
-    if info["sync"] not in ("trigger", "xcorr"):
+    if info["sync"] not in SYNC_METHODS:
         raise InputError(
-            f"subjects:{subject}:sync", f"must be trigger or xcorr, got {info['sync']!r}"
+            f"subjects:{subject}:sync",
+            f"must be one of {', '.join(SYNC_METHODS)}, got {info['sync']!r}",
         )
     if info["side"] not in ("R", "L"):
         raise InputError(f"subjects:{subject}:side", f"must be R or L, got {info['side']!r}")
@@ -264,6 +270,8 @@ def _synchronise(
             off_t = trigger_offset(edge, rec.trigger_time_us)
             res.sync_method, res.lag_s = "trigger", off_t
             res.sync_check_s = off_t - off_x if np.isfinite(off_x) else np.nan
+    elif info["sync"] == "acq_time":
+        reasons += _acq_time_sync(res, md, rec, off_x)
     else:
         xq = res.sync_quality
         res.sync_method, res.lag_s = "xcorr", off_x
@@ -274,6 +282,26 @@ def _synchronise(
     res.diagnostics["xcorr_offset_s"] = off_x
     res.diagnostics["trigger_offset_s"] = float(off_t)
     return reasons
+
+
+def _acq_time_sync(res: IngestedTrial, md, rec: Recording, off_x: float) -> list[str]:
+    """The ``acq_time`` rule of BIDS-Motion (docs/bids.md): both files' first samples on one
+    wall clock (``scans.tsv``), so a sample ``t`` s after the IMU file's first is at
+    ``t - (acq_markers - acq_imu)`` on the markers' clock: ``lag_s = acq_markers - acq_imu``
+    (s, ``t_vicon = t_imu_s - lag_s``, with ``t_imu_s`` the BIDS reader's time since the IMU
+    file's first sample). Sets ``res.sync_*``; returns the reason when a time is not given."""
+    imu_path = rec.files.paths[""] if rec.files.form != "imu_pair" else None
+    t_m = motion_acq_time(md.source)
+    t_i = None if imu_path is None or rec.format != "bids-motion" else motion_acq_time(imu_path)
+    if t_m is None or t_i is None:
+        return [
+            "sync failed: sync 'acq_time' needs the scans.tsv acq_time of both BIDS-Motion files "
+            "(markers and IMUs) of the trial"
+        ]
+    lag = (t_m - t_i).total_seconds()
+    res.sync_method, res.lag_s = "acq_time", lag
+    res.sync_check_s = lag - off_x if np.isfinite(off_x) else np.nan
+    return []
 
 
 def _vicon_times(sensors: dict, lag_s: float) -> dict:
