@@ -12,20 +12,27 @@ MAKEFLAGS += --no-builtin-rules --warn-undefined-variables
 
 # ---------------------------------------------------------------- configuration
 # Every variable a user may set; `make help` lists them with their defaults from the `#:` lines.
-#: STUDY         a folder of your own study: STUDY/data-manifest.csv, STUDY/params/<ID>.yaml; build, figures, tables, rendered go there too
+#: STUDY         a folder of your own study: STUDY/data-manifest.csv, STUDY/params/<ID>.yaml; build, figures, tables, rendered go there too. Or a BIDS-Motion dataset (docs/bids.md): its manifest and params are generated into STUDY/derivatives/knee-pca, where everything else goes
 STUDY     ?=
+# A BIDS root (dataset_description.json): the study folder is its derivatives/knee-pca.
+BIDS_ROOT := $(if $(STUDY),$(if $(wildcard $(STUDY)/dataset_description.json),$(STUDY)))
+STUDY_DIR := $(if $(BIDS_ROOT),$(STUDY)/derivatives/knee-pca,$(STUDY))
+#: BIDS_TASK     the task of a BIDS study whose runs are the trials
+BIDS_TASK ?= TUG
+#: BIDS_STATIC_TASK the task of a BIDS study's static trial (empty: none)
+BIDS_STATIC_TASK ?= static
 #: MANIFEST      the data manifest (the only way the pipeline finds its inputs)
-MANIFEST  ?= $(if $(STUDY),$(STUDY)/data-manifest.csv,data-manifest.csv)
+MANIFEST  ?= $(if $(STUDY),$(STUDY_DIR)/data-manifest.csv,data-manifest.csv)
 #: PARAMS        folder of the per-subject parameters files <ID>.yaml (docs/parameters.md)
-PARAMS    ?= $(if $(STUDY),$(STUDY)/params,params/subjects)
+PARAMS    ?= $(if $(STUDY),$(STUDY_DIR)/params,params/subjects)
 #: BUILD         where everything generated goes (cohort, results, executed notebooks + index.html)
-BUILD     ?= $(if $(STUDY),$(STUDY)/build,build)
+BUILD     ?= $(if $(STUDY),$(STUDY_DIR)/build,build)
 #: FIGURES       where the figures are written (the compendium's are published in figures/)
-FIGURES   ?= $(if $(STUDY),$(STUDY)/figures,figures)
+FIGURES   ?= $(if $(STUDY),$(STUDY_DIR)/figures,figures)
 #: TABLES        where the tables are written (the compendium's are published in tables/)
-TABLES    ?= $(if $(STUDY),$(STUDY)/tables,tables)
+TABLES    ?= $(if $(STUDY),$(STUDY_DIR)/tables,tables)
 #: RENDERED      where the published rendered notebooks go (pooled stages + Figure 2's subject)
-RENDERED  ?= $(if $(STUDY),$(STUDY)/rendered,rendered)
+RENDERED  ?= $(if $(STUDY),$(STUDY_DIR)/rendered,rendered)
 #: SUBJECT       the subject of make subject, e.g. make subject SUBJECT=Y2
 SUBJECT   ?=
 #: TRIALS        only these trials for every subject, e.g. TRIALS="6 7" (default: each file's trials)
@@ -59,7 +66,7 @@ FACTORIAL_DESIGN ?= default
 #: DASK_SCHEDULER an existing Dask scheduler for make factorial (tcp://host:8786); empty: a LocalCluster of JOBS workers
 DASK_SCHEDULER ?=
 PY        := $(VENV)/bin/python
-HELP_VARS := STUDY MANIFEST PARAMS BUILD FIGURES TABLES RENDERED SUBJECT TRIALS TRUTH JOBS V \
+HELP_VARS := STUDY BIDS_TASK BIDS_STATIC_TASK MANIFEST PARAMS BUILD FIGURES TABLES RENDERED SUBJECT TRIALS TRUTH JOBS V \
              FIG2_SUBJECT FIG2_TRIAL FIG4_SUBJECT FIG4_TRIAL FIG5_SUBJECTS PYTHON VENV COHORT_ARGS BENCH_ARGS \
              FACTORIAL_DESIGN DASK_SCHEDULER
 # Quiet by default: every job prints one line when it finishes (analysis/progress.py).
@@ -94,7 +101,7 @@ export OPENSIM_LOG_DIR := $(abspath $(BUILD))/log
 # tests/test_make.py checks the whole DAG (make -n hides grouped targets' other files).
 ANALYSIS_PY := $(shell find analysis -name '*.py' -not -path '*/__pycache__/*' | LC_ALL=C sort)
 NOTEBOOKS   := $(sort $(wildcard notebooks/*.ipynb))
-RUN_MODULES := analysis.cohort analysis.cohort.bids_export analysis.opensim.stage_scale analysis.opensim.stage_ik analysis.params analysis.report.index \
+RUN_MODULES := analysis.cohort analysis.cohort.bids_export analysis.io.bids_study analysis.opensim.stage_scale analysis.opensim.stage_ik analysis.params analysis.report.index \
                analysis.report.publish \
                analysis.factorial
 OSIM_PARAMS := params/opensim.yaml
@@ -162,10 +169,20 @@ $(KERNEL): $(VENV_STAMP)
 	  --display-name "Python 3 (knee-pca .venv)" > /dev/null
 	touch $@
 
-$(TRIALS_MK): $(wildcard $(PARAMS)/*.yaml) $(PYDEPS_analysis.params) | $(VENV_STAMP)
+$(TRIALS_MK): $(wildcard $(PARAMS)/*.yaml) $(if $(BIDS_ROOT),$(MANIFEST)) $(PYDEPS_analysis.params) | $(VENV_STAMP)
 	mkdir -p $(@D)
-	$(PY) -m analysis.params makefile $(wildcard $(PARAMS)/*.yaml) > $@.tmp
+	$(PY) -m analysis.params makefile $(if $(BIDS_ROOT),$$(find $(PARAMS) -maxdepth 1 -name '*.yaml' | LC_ALL=C sort),$(wildcard $(PARAMS)/*.yaml)) > $@.tmp
 	mv $@.tmp $@
+
+# A BIDS study (STUDY=<BIDS root>): its manifest, subjects.csv and params/<ID>.yaml, generated
+# from participants.tsv and the recordings' entities (analysis/io/bids_study.py, docs/bids.md);
+# remade when a .tsv or .json of the dataset changes. trials.mk depends on it, so make rereads
+# the subjects before anything else.
+ifneq ($(BIDS_ROOT),)
+BIDS_INPUTS := $(shell find $(BIDS_ROOT) -path $(BIDS_ROOT)/derivatives -prune -o -type f \( -name '*.tsv' -o -name '*.json' \) -print | LC_ALL=C sort)
+$(MANIFEST): $(BIDS_INPUTS) $(PYDEPS_analysis.io.bids_study) | $(VENV_STAMP)
+	$(PY) -m analysis.io.bids_study --root $(BIDS_ROOT) --out $(STUDY_DIR) --task "$(BIDS_TASK)" --static-task "$(BIDS_STATIC_TASK)"
+endif
 
 # Remade when a source file, a data file a module declares (__data_files__) or the Makefile
 # changes, and when a file it was made from is gone.

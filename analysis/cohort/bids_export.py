@@ -14,13 +14,16 @@ reads the generated cohort through its data manifest (the C3D and Opal files, pa
 * ``..._tracksys-optical_run-<tt>_events.tsv``: the TUG phases of the trial (``rise``,
   ``walk``, ``turn``, ``sit`` with their onsets and durations on the optical clock, the
   generator's own motion plan, :func:`analysis.cohort.tug.plan_trial`);
-* the static trial as ``task-static`` (no run);
+* the practice trials 1-5 as ``task-TUGpractice``, the analysed trials 6-15 as ``task-TUG``
+  (the run is the trial number), the static trial as ``task-static`` (no run);
 * ``sub-<S>_scans.tsv`` with each file's ``acq_time`` (the first sample, µs): the IMU's from the
   Opal ``Time``; the optical system's from the trigger for trigger subjects (the Opal
   ``Trigger`` annotation minus the C3D trigger edge), else the generator's true clock offset
   (``generator_log.csv``, ``imu_time_at_vicon_start_us``), which a lab's synchronised clocks
   would give and the pipeline's cross-correlation estimates;
-* ``participants.tsv`` (+ json) from ``subjects.csv``; ``dataset_description.json``, README.
+* ``participants.tsv`` (+ json) from ``subjects.csv``, with ``sync`` ``acq_time`` for the
+  trigger subjects (the dataset holds their trigger only as the ``acq_time`` it gave);
+  ``dataset_description.json``, README.
 
 A trial whose Opal file the generator left out (the ``file_absent`` fault) has no IMU
 recording, as in the manifest.
@@ -50,7 +53,19 @@ __all__ = ["export_cohort", "main"]
 
 _EPOCH = datetime(1970, 1, 1)
 TUG_TASK = "TUG"
+PRACTICE_TASK = "TUGpractice"
 STATIC_TASK = "static"
+#: trials 1-5 are practice, 6-15 analysed (paper section 3.1; analysis/cohort/generate.py)
+LAST_PRACTICE_TRIAL = 5
+
+
+def _task(trial: int | None) -> str:
+    """The BIDS task of a cohort recording: ``static``, ``TUGpractice`` (trials 1-5) or
+    ``TUG`` (the analysed trials 6-15), so that a study read from the dataset analyses the
+    runs of task ``TUG`` as the cohort's parameters analyse trials 6-15."""
+    if trial is None:
+        return STATIC_TASK
+    return PRACTICE_TASK if trial <= LAST_PRACTICE_TRIAL else TUG_TASK
 
 
 def _acq_time(epoch_us: int) -> str:
@@ -98,12 +113,19 @@ def _phases(world_params: dict, subject: str, trial: int) -> pd.DataFrame:
     return df.round(6)
 
 
+_TASK_DESCRIPTION = {
+    TUG_TASK: "Timed Up and Go",
+    PRACTICE_TASK: "Timed Up and Go, practice trial (not analysed)",
+    STATIC_TASK: "quiet standing",
+}
+
+
 def _sidecar(task: str, rate_hz: float, name: str, counts: dict, extra: dict) -> dict:
     return {
         "TaskName": task,
         "SamplingFrequency": float(rate_hz),
         "TrackingSystemName": name,
-        "TaskDescription": "Timed Up and Go" if task == TUG_TASK else "quiet standing",
+        "TaskDescription": _TASK_DESCRIPTION[task],
         "MotionChannelCount": int(sum(counts.values())),
         **{f"{k}ChannelCount": int(v) for k, v in counts.items()},
         **extra,
@@ -128,7 +150,7 @@ def export_cohort(manifest_path: str | Path, out: str | Path, world_params: dict
         for kind_m, kind_i in (("static_c3d", "static_imu_h5"), ("markers_c3d", "imu_h5")):
             for _, mrow in rows[rows["kind"] == kind_m].iterrows():
                 trial = None if kind_m == "static_c3d" else int(mrow["trial"])
-                task = STATIC_TASK if trial is None else TUG_TASK
+                task = _task(trial)
                 ent = {"sub": s, "task": task, "run": None if trial is None else f"{trial:02d}"}
                 folder = out / f"sub-{s}" / "motion"
                 md = read_c3d(resolve_path(man, mrow["path"], manifest_path.parent))
@@ -218,6 +240,8 @@ def _participants(out: Path, subjects: pd.DataFrame) -> None:
     df = subjects.copy()
     df.insert(0, "participant_id", "sub-" + df.pop("subject").astype(str))
     df = df.rename(columns={"age_yr": "age"})
+    # the trigger is in the dataset only as the acq_time it gave (module docstring)
+    df["sync"] = df["sync"].replace({"trigger": "acq_time"})
     text = df.to_csv(sep="\t", index=False, lineterminator="\n", na_rep="n/a")
     atomic_write_text(out / "participants.tsv", text)
     desc = {
@@ -225,7 +249,14 @@ def _participants(out: Path, subjects: pd.DataFrame) -> None:
         "height_m": {"Description": "body height", "Units": "m"},
         "mass_kg": {"Description": "body mass", "Units": "kg"},
         "side": {"Description": "instrumented leg", "Levels": {"R": "right", "L": "left"}},
-        "sync": {"Description": "how the compendium's ingest synchronises IMU and markers"},
+        "sync": {
+            "Description": "how the compendium's ingest synchronises IMU and markers",
+            "Levels": {
+                "acq_time": "the acq_time of the two tracking systems (scans.tsv), here from the "
+                "external trigger recorded on both",
+                "xcorr": "cross-correlation of the triads' and gyroscopes' angular speeds",
+            },
+        },
     }
     import json
 
