@@ -24,6 +24,9 @@ import pandas as pd
 import pytest
 
 from analysis.cli import main
+from analysis.cohort.bids_export import export_cohort
+from analysis.errors import InputError
+from analysis.ingest.trial import ingest_trial
 from analysis.io.bids import (
     motion_imu,
     motion_markers,
@@ -31,9 +34,14 @@ from analysis.io.bids import (
     system_offset_s,
     write_motion,
 )
+from analysis.io.bids_study import main as bids_study_main
+from analysis.io.bids_study import study_from_bids
 from analysis.io.c3d import read_c3d
-from analysis.io.markers import ReadWarning
+from analysis.io.imu import detect_imu_format, read_imu
+from analysis.io.manifest import read_manifest
+from analysis.io.markers import ReadWarning, read_markers
 from analysis.io.opal import read_opal
+from analysis.params import load_subject_params
 
 G = 9.80665
 VALIDATOR = Path(sys.executable).with_name("bids-validator-deno")
@@ -264,3 +272,76 @@ def test_opensim_reads_the_mot_and_its_values_are_the_csvs(trial, tmp_path, caps
     np.testing.assert_array_equal(t, csv["time_s"].to_numpy())
     np.testing.assert_array_equal(v, csv["flexion_deg"].to_numpy())
     assert json.loads((tmp_path / "k.json").read_text())["outputs"]["columns"][1] == "knee_angle_r"
+
+
+def test_read_imu_and_read_markers_take_a_motion_tsv(noraxon):
+    """The one way in of each record reads BIDS-Motion too (io/imu.py, io/markers.py)."""
+    _, imu_path, opt_path = noraxon
+    assert detect_imu_format(imu_path) == "bids-motion"
+    got = read_imu(imu_path, ["leftThigh", "leftShank"])
+    ref = motion_imu(read_motion(imu_path), ["leftThigh", "leftShank"])
+    assert got.format == "bids-motion" and got.names == ["leftThigh", "leftShank"]
+    for name in got.names:
+        for sig in ("time_s", "quat_wxyz", "gyro_rad_s", "acc_m_s2", "mag_ut"):
+            np.testing.assert_array_equal(getattr(got[name], sig), getattr(ref[name], sig))
+    md = read_markers(opt_path)
+    np.testing.assert_array_equal(md.points_mm, motion_markers(read_motion(opt_path)).points_mm)
+    with pytest.raises(InputError, match="tracked_point:RightThigh: sensor not found"):
+        read_imu(imu_path, ["RightThigh"])
+
+
+def test_a_bids_study_needs_the_instrumented_side(noraxon, tmp_path, capsys):
+    root, _, _ = noraxon
+    status = bids_study_main(["--root", str(root), "--out", str(tmp_path / "study")])
+    err = capsys.readouterr().err
+    assert status == 2 and err.count("\n") == 1
+    assert "participants.tsv:side: sub-01: R or L required" in err
+
+
+def test_a_bids_study_lists_the_sessions_recordings(noraxon, tmp_path):
+    root = tmp_path / "ds"
+    shutil.copytree(noraxon[0], root)
+    (root / "participants.tsv").write_text("participant_id\tage\tside\nsub-01\t30\tL\n")
+    out = tmp_path / "study"
+    s = study_from_bids(root, out, static_task=None, thigh="leftThigh", shank="leftShank")
+    assert s == {"subjects": 1, "trials": 1, "manifest": str(out / "data-manifest.csv")}
+    man = read_manifest(out / "data-manifest.csv")
+    kinds = dict(zip(man["kind"], man["path"], strict=True))
+    assert kinds["markers_c3d"].endswith("tracksys-qualisys_run-1_motion.tsv")
+    assert kinds["imu"].endswith("tracksys-noraxon_run-1_motion.tsv")
+    assert set(man["trial"].dropna()) == {1}
+    p = load_subject_params(out / "params" / "01.yaml")
+    assert (p["trials"], p["side"], p["sync"], p["imu_thigh_label"]) == (
+        [1],
+        "L",
+        "acq_time",
+        "leftThigh",
+    )
+    assert p["thigh_triad"] == ["LTH1", "LTH2", "LTH3"]
+
+
+def test_a_bids_study_ingests_as_the_native_files(trial, tmp_path):
+    """The cohort's export read as a study: the ingest pairs a trigger subject's two systems by
+    acq_time (the trigger's lag) and the samples are the native files' (manifest kinds
+    markers_c3d / imu, the one reading path)."""
+    manifest, _, _ = trial
+    out = tmp_path / "bids"
+    export_cohort(manifest, out, None)
+    part = pd.read_csv(out / "participants.tsv", sep="\t", dtype=str)
+    assert part.loc[part["participant_id"] == "sub-Y9", "sync"].item() == "acq_time"
+    study_from_bids(out, out / "derivatives" / "knee-pca")
+    bids_man = read_manifest(out / "derivatives" / "knee-pca" / "data-manifest.csv")
+    p = load_subject_params(out / "derivatives" / "knee-pca" / "params" / "Y9.yaml")
+    keys = ("side", "sync", "imu_thigh_label", "imu_shank_label", "thigh_triad", "shank_triad")
+    bids = ingest_trial(bids_man, "Y9", 6, {k: p[k] for k in keys})
+    native = ingest_trial(read_manifest(manifest), "Y9", 6, {**{k: p[k] for k in keys},
+                                                             "sync": "trigger"})  # fmt: skip
+    assert (native.sync_method, bids.sync_method) == ("trigger", "acq_time")
+    assert native.included and bids.included and native.start_s == bids.start_s
+    np.testing.assert_array_equal(native.markers_mm, bids.markers_mm)
+    for seg in ("thigh", "shank"):
+        a, b = native.imu[seg], bids.imu[seg]
+        np.testing.assert_allclose(a["time_s"], b["time_s"], rtol=0, atol=1e-6)
+        np.testing.assert_allclose(a["quat_wxyz"], b["quat_wxyz"], rtol=0, atol=1e-15)  # renormed
+        for sig in ("gyro_rad_s", "acc_m_s2", "mag_ut"):
+            np.testing.assert_array_equal(a[sig], b[sig])
