@@ -20,6 +20,8 @@ What this adds to plain ``papermill``:
   kernel only, whatever the caller's ``MPLBACKEND``, e.g. the Makefile's ``Agg``), so the
   executed notebook and its HTML carry every plot as a PNG output; the figure files a stage
   saves are unaffected (the inline backend changes no rcParams and saving renders with Agg);
+* with ``ANALYSIS_HOLD_DIR`` set (tests only, :mod:`analysis.hold`) it waits after the
+  notebook ran and before anything is renamed into place, until released or killed;
 * on success it prints the one progress line of the job (:func:`analysis.progress.report`,
   ``[k/N] [03_pca Y2] 8.1 s -> build/nb/03_pca/Y2.html``), nothing else.
 """
@@ -39,6 +41,7 @@ import yaml
 
 from analysis.errors import InputError, exit_status
 from analysis.files import atomic_path, atomic_write_text
+from analysis.hold import hold_point
 from analysis.params import load_subject_params
 from analysis.progress import report
 
@@ -164,6 +167,8 @@ def run_notebook(
     with atomic_path(out, suffix=".ipynb") as tmp:
         try:
             _execute(notebook, tmp, parameters, out.with_suffix(".kernel.log"))
+            # tests only (ANALYSIS_HOLD_DIR): every cell ran, nothing is in place yet
+            hold_point("notebook", out.stem)
         except BaseException:
             if tmp.exists():  # keep the partial run for debugging, under a name no rule consumes
                 os.replace(tmp, failed)

@@ -52,6 +52,7 @@ import pyarrow.parquet as pq
 from analysis.errors import InputError
 from analysis.factorial.cell import COLUMNS, run_cell
 from analysis.factorial.design import Cell, Design, cells, fingerprint
+from analysis.hold import hold_point
 from analysis.layout import PACKAGE_DIR, ROOT
 from analysis.progress import progress_bar
 
@@ -137,6 +138,7 @@ def _task(
         raise CodeMismatch(f"worker {get_worker().address} runs {_OTHER_CODE}")
     for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(var, "1")
+    hold_point("cell", cell.index)  # tests only (ANALYSIS_HOLD_DIR): lose a worker mid-cell
     return cell.index, run_cell(cell, design, cohort, world_params)
 
 

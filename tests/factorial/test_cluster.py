@@ -4,7 +4,7 @@ the project through ``PYTHONPATH`` as the README says (analysis/factorial/engine
 
 * the tiny design's eight cells (onboard orientation only, as in test_engine.py: the other two
   sources triple a cell's cost and run the same code path) with one worker killed (SIGKILL)
-  after the first finished cell give the same cell files, byte for byte, as the serial run;
+  inside a cell it holds, after exactly one finished cell (:mod:`analysis.hold`), give the same cell files, byte for byte, as the serial run;
 * a scheduler or a worker that cannot import the project, or runs other code, is one line
   ``error: <scheduler address>: ...`` from ``python -m analysis.factorial``'s ``main`` with
   exit status 2, and nothing else on stderr (no traceback, no log line).
@@ -23,7 +23,6 @@ import signal
 import subprocess
 import sys
 import threading
-import time
 from contextlib import contextmanager
 from dataclasses import replace
 from pathlib import Path
@@ -35,6 +34,7 @@ from analysis.factorial.__main__ import load_cohort
 from analysis.factorial.__main__ import main as factorial_main
 from analysis.factorial.design import load_design
 from analysis.factorial.engine import finished_cells, read_dataset, run_design
+from analysis.hold import HOLD_ENV, held, release, wait_for, wait_held
 from analysis.layout import PACKAGE_DIR, ROOT, params_path
 
 pytestmark = pytest.mark.slow
@@ -66,9 +66,12 @@ class Cluster:
     def __init__(self, tmp: Path):
         self.tmp, self.procs, self.logs = tmp, [], []
 
-    def _start(self, name: str, args: list[str], pythonpath: Path | None, blocked: bool):
-        env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    def _start(self, name: str, args: list[str], pythonpath: Path | None, blocked: bool,
+               hold: Path | None = None):  # fmt: skip
+        env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", HOLD_ENV)}
         env.update(OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", PYTHONHASHSEED="0")
+        if hold is not None:
+            env[HOLD_ENV] = str(hold)
         if pythonpath is not None:
             env["PYTHONPATH"] = str(pythonpath)
         if blocked:
@@ -89,19 +92,26 @@ class Cluster:
         proc = self._start("scheduler", ["scheduler", "--host", "127.0.0.1", "--port", "0",
                            "--no-dashboard", "--idle-timeout", "300s", "--scheduler-file",
                            str(sfile)], pythonpath, blocked)  # fmt: skip
-        deadline = time.monotonic() + START_TIMEOUT_S
-        while not sfile.is_file() and proc.poll() is None and time.monotonic() < deadline:
-            time.sleep(0.1)
-        assert sfile.is_file(), self.tail()
-        time.sleep(0.2)  # the file is written whole, but give the writer a moment
-        return json.loads(sfile.read_text())["address"]
+
+        def address() -> str | None:
+            """The address once the scheduler wrote its file whole (it is not written
+            atomically: a partial file is not read as one)."""
+            try:
+                return json.loads(sfile.read_text())["address"]
+            except (FileNotFoundError, json.JSONDecodeError, KeyError):
+                return None
+
+        wait_for(lambda: address() or proc.poll() is not None, "the scheduler", START_TIMEOUT_S)
+        assert address(), self.tail()
+        return address()
 
     def worker(self, address: str, name: str, pythonpath: Path | None = ROOT,
-               blocked: bool = False) -> subprocess.Popen:  # fmt: skip
-        """A one-thread worker without a nanny: killing it kills the worker itself."""
+               blocked: bool = False, hold: Path | None = None) -> subprocess.Popen:  # fmt: skip
+        """A one-thread worker without a nanny: killing it kills the worker itself (its cells
+        run in its own process). ``hold``: its cells wait at :mod:`analysis.hold`'s point."""
         return self._start(name, ["worker", address, "--name", name, "--nthreads", "1",
                            "--no-nanny", "--no-dashboard", "--host", "127.0.0.1",
-                           "--death-timeout", "60s"], pythonpath, blocked)  # fmt: skip
+                           "--death-timeout", "60s"], pythonpath, blocked, hold)  # fmt: skip
 
     def workers(self, address: str, n: int) -> dict[str, str]:
         """Wait until ``n`` workers joined; their addresses by name."""
@@ -140,37 +150,39 @@ def _cell_bytes(out: Path) -> dict[str, bytes]:
 
 
 def test_real_cluster_lost_worker_same_bytes_as_serial(tmp_path):
-    """Scheduler + 2 workers; worker 1 is killed once a cell is finished and while it computes
-    one (the scheduler says so): Dask reruns that cell on worker 2, the run completes, and
-    every cell file has the serial run's bytes (read_dataset assembles the dataset from them)."""
-    from distributed import Client
-
+    """Scheduler + 2 workers whose cells wait at a hold point (:mod:`analysis.hold`); once each
+    worker holds a cell, worker 2's is let go and finishes, then worker 1, still holding its
+    cell, is killed: Dask reruns that cell on worker 2, the run completes, and every cell file
+    has the serial run's bytes (read_dataset assembles the dataset from them). The kill lands
+    after exactly one finished cell and inside a running one, however fast the machine."""
     serial = tmp_path / "serial"
     run_design(DESIGN, serial, COHORT, WORLD, jobs=0, progress=False)
-    out, killed = tmp_path / "cluster", {}
+    out, hold, killed = tmp_path / "cluster", tmp_path / "hold", {}
     with cluster(tmp_path) as cl:
         address = cl.scheduler()
-        w1, w2 = cl.worker(address, "w1"), cl.worker(address, "w2")
-        w1_address = cl.workers(address, 2)["w1"]
+        w1, w2 = cl.worker(address, "w1", hold=hold), cl.worker(address, "w2", hold=hold)
+        cl.workers(address, 2)
 
         def killer():
-            deadline = time.monotonic() + 300
-            with Client(address, timeout="30s") as probe:
-                while time.monotonic() < deadline:
-                    busy = probe.processing(workers=[w1_address]).get(w1_address, ())
-                    if finished_cells(out) and busy:
-                        killed.update(cells_done=len(finished_cells(out)), in_flight=busy)
-                        w1.send_signal(signal.SIGKILL)
-                        return
-                    time.sleep(0.05)
+            try:
+                pids = {w1.pid, w2.pid}
+                both = wait_held(hold, lambda h: set(h.values()) == pids, "both workers in a cell")
+                point = {pid: p for p, pid in both.items()}
+                release(hold, "cell", point[w2.pid].removeprefix("cell-"))
+                killed["cells_done"] = len(wait_for(lambda: finished_cells(out), "a cell"))
+                assert held(hold).get(point[w1.pid]) == w1.pid  # still in its cell
+                w1.send_signal(signal.SIGKILL)
+                killed["in_flight"] = point[w1.pid]
+            finally:
+                release(hold)  # every other cell runs free (also when the test failed above)
 
         th = threading.Thread(target=killer, daemon=True)
         th.start()
         s = run_design(DESIGN, out, COHORT, WORLD, scheduler=address, progress=False)
-        th.join(timeout=10)
+        th.join(timeout=60)
         assert w1.wait(timeout=10) == -signal.SIGKILL, cl.tail()
         assert w2.poll() is None, cl.tail()
-    assert killed["in_flight"] and 1 <= killed["cells_done"] < s["n_cells"] - 1, killed
+    assert killed.get("in_flight") and killed["cells_done"] == 1, killed
     assert s["n_computed"] == s["n_cells"] == 8 and s["workers"] == 2
     expected = _cell_bytes(serial)
     assert len(expected) == 8 and _cell_bytes(out) == expected

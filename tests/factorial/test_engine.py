@@ -6,7 +6,6 @@ from __future__ import annotations
 import os
 import signal
 import threading
-import time
 from dataclasses import replace
 
 import pandas as pd
@@ -15,6 +14,7 @@ import pytest
 from analysis.factorial.__main__ import load_cohort
 from analysis.factorial.design import load_design
 from analysis.factorial.engine import finished_cells, read_dataset, run_design
+from analysis.hold import HOLD_ENV, held, release, wait_for, wait_held
 from analysis.layout import ROOT
 
 COHORT, WORLD = load_cohort(ROOT / "params" / "cohort.yaml")
@@ -63,34 +63,35 @@ def test_rows_are_complete_summaries(serial):
     assert t.rmse0_deg.between(0.1, 15).all() and t.sign_correct.all()
 
 
-def _worker_pids() -> list[int]:
-    import psutil
-
-    kids = psutil.Process().children(recursive=True)
-    return [p.pid for p in kids if any("spawn_main" in a or "forkserver" in a for a in p.cmdline())]
-
-
-def test_lost_worker_every_cell_once_same_numbers(serial, tmp_path):
-    """Two LocalCluster workers; one is killed (SIGKILL) after the first finished cell: Dask
-    reruns its task elsewhere, the dataset has every cell exactly once, equal to serial."""
+def test_lost_worker_every_cell_once_same_numbers(serial, tmp_path, monkeypatch):
+    """Two LocalCluster workers, each holding a cell (:mod:`analysis.hold`); one cell is let go
+    and finishes, then the worker still holding its cell is killed (SIGKILL): Dask reruns that
+    cell elsewhere, the dataset has every cell exactly once, equal to serial. The kill lands
+    after exactly one finished cell and inside a running cell, however fast the machine."""
     _, table_a = serial
-    killed = []
+    hold = tmp_path / "hold"
+    monkeypatch.setenv(HOLD_ENV, str(hold))  # the workers inherit it; this process runs no cell
+    out = tmp_path / "out"
+    killed = {}
 
     def killer():
-        t_end = time.monotonic() + 120
-        while time.monotonic() < t_end and not killed:
-            if finished_cells(tmp_path) and len(_worker_pids()) >= 2:
-                pid = _worker_pids()[0]
-                os.kill(pid, signal.SIGKILL)
-                killed.append(pid)
-            time.sleep(0.05)
+        try:
+            both = wait_held(hold, lambda h: len(set(h.values())) == 2, "two workers in a cell")
+            first, victim = sorted(both.items())  # (point, pid) each
+            release(hold, "cell", first[0].removeprefix("cell-"))
+            killed["cells_done"] = len(wait_for(lambda: finished_cells(out), "a finished cell"))
+            assert held(hold).get(victim[0]) == victim[1]  # still in its cell
+            os.kill(victim[1], signal.SIGKILL)
+            killed["in_flight"] = victim[0]
+        finally:
+            release(hold)  # everything else runs free (also when the test failed above)
 
     th = threading.Thread(target=killer, daemon=True)
     th.start()
-    s = run_design(DESIGN, tmp_path, COHORT, WORLD, jobs=2, progress=False)
-    th.join(timeout=5)
-    assert killed, "no worker was killed (the run finished too fast?)"
+    s = run_design(DESIGN, out, COHORT, WORLD, jobs=2, progress=False)
+    th.join(timeout=60)
+    assert killed.get("in_flight") and killed["cells_done"] == 1, killed
     assert s["n_computed"] == 4 and s["workers"] == 2
-    t = read_dataset(tmp_path)
+    t = read_dataset(out)
     assert not t.duplicated(["cell_index", "estimator", "orientation"]).any()
     pd.testing.assert_frame_equal(t, table_a)
