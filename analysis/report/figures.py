@@ -289,6 +289,60 @@ def figure_datum_error(pca: pd.DataFrame, truth: str):
     return fig
 
 
+#: significant digits of every coordinate a figure draws and records (:func:`round_drawn`)
+DRAWN_DIGITS = 6
+
+
+def round_sig(values, digits: int = DRAWN_DIGITS) -> np.ndarray:
+    """``values`` (floats, any shape) rounded to ``digits`` significant digits, as the nearest
+    decimal (``float(f"{v:.6g}")``); NaN and inf unchanged."""
+    v = np.asarray(values, dtype=float)
+    return np.array([float(f"{x:.{digits}g}") for x in v.ravel()], dtype=float).reshape(v.shape)
+
+
+def _round_collection(c, digits: int) -> None:
+    from matplotlib.collections import LineCollection, PathCollection
+
+    offsets = np.asarray(c.get_offsets(), dtype=float)
+    if offsets.size:
+        c.set_offsets(round_sig(offsets, digits))
+    if isinstance(c, LineCollection):
+        c.set_segments([round_sig(s, digits) for s in c.get_segments()])
+    elif not isinstance(c, PathCollection):  # fill_between, violins: paths in data units
+        for path in c.get_paths():
+            if not path.readonly:
+                path.vertices = round_sig(path.vertices, digits)
+        c.stale = True
+
+
+def round_drawn(fig, digits: int = DRAWN_DIGITS) -> None:
+    """Round what ``fig`` draws to ``digits`` significant digits, in place (README, *Checking
+    the published outputs*): every line's data, every collection's offsets and paths, every
+    text's position, and each axes' data limits, so that the autoscaled view follows. Numbers
+    that differ only in their last digits between CPUs or BLAS kernels then draw the same
+    pixels and PDF coordinates; the record (:func:`figure_record`) uses the same digits.
+    A categorical or date axis is left as it is.
+    """
+    for ax in fig.get_axes():
+        for line in ax.get_lines():
+            try:
+                x = round_sig(line.get_xdata(orig=True), digits)
+                y = round_sig(line.get_ydata(orig=True), digits)
+            except (TypeError, ValueError):
+                continue
+            line.set_data(x, y)
+        for c in ax.collections:
+            _round_collection(c, digits)
+        for t in ax.texts:
+            try:
+                t.set_position(tuple(round_sig(t.get_position(), digits)))
+            except (TypeError, ValueError):
+                continue
+        if np.all(np.isfinite(ax.dataLim.get_points())):
+            ax.dataLim.set_points(round_sig(ax.dataLim.get_points(), digits))
+        ax.autoscale_view()  # only the axes still autoscaled (no set_xlim / set_ylim)
+
+
 # Fixed metadata: no creation date, no software version drift inside the files.
 _PNG_META = {"Software": None}
 
@@ -314,12 +368,15 @@ def configure() -> None:
 def save_figure(fig, stem: str | Path) -> list[Path]:
     """Save ``fig`` as ``<stem>.png``, ``<stem>.pdf`` and ``<stem>.data.json``; return the paths.
 
-    The JSON file is :func:`figure_record` of the figure: what ``make check``
-    (:mod:`analysis.report.verify`) compares, since the image bytes change with the last
-    digits of the data. Each file is written to a temporary name in the same folder and
-    renamed into place, so a half-written figure is never mistaken for a finished one.
+    What the figure draws is first rounded to :data:`DRAWN_DIGITS` significant digits
+    (:func:`round_drawn`, in place: the notebook's inline image shows the same), so the image
+    bytes do not change with the last digits of the data between machines. The JSON file is
+    :func:`figure_record` of the figure: what ``make check`` (:mod:`analysis.report.verify`)
+    compares. Each file is written to a temporary name in the same folder and renamed into
+    place, so a half-written figure is never mistaken for a finished one.
     """
     stem = Path(stem)
+    round_drawn(fig)
     written = []
     for ext, meta in (("png", _PNG_META), ("pdf", _PDF_META)):
         final = stem.with_suffix(f".{ext}")
@@ -338,9 +395,10 @@ RECORD_QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
 
 
 def _num(v: float) -> float | None:
-    """6 significant digits (compact, and blind to last-bit noise); None for NaN/inf."""
+    """:data:`DRAWN_DIGITS` significant digits (compact, and blind to last-bit noise); None for
+    NaN/inf."""
     v = float(v)
-    return float(f"{v:.6g}") if np.isfinite(v) else None
+    return float(f"{v:.{DRAWN_DIGITS}g}") if np.isfinite(v) else None
 
 
 def _summary(values) -> dict:
