@@ -76,9 +76,12 @@ VENV_STAMP := $(VENV)/.requirements-installed
 KERNEL     := $(VENV)/share/jupyter/kernels/python3/kernel.json
 
 export PYTHONHASHSEED := 0
-# one BLAS/OpenMP thread per process: deterministic reductions, and make runs jobs in parallel
+# one BLAS/OpenMP thread per process, in every rule (also OpenSim's own OpenBLAS, and MKL
+# where numpy uses it): deterministic reductions, and make runs jobs in parallel. The published
+# bytes do not depend on the BLAS kernel either (README, Checking the published outputs).
 export OPENBLAS_NUM_THREADS := 1
 export OMP_NUM_THREADS := 1
+export MKL_NUM_THREADS := 1
 export MPLBACKEND := Agg
 export SOURCE_DATE_EPOCH := 0
 export JUPYTER_PATH := $(abspath $(VENV))/share/jupyter

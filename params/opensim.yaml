@@ -14,7 +14,11 @@ filter:
   bridge_gaps: false     # each valid run filtered on its own (OpenSim ignores missing markers)
 
 ik:
-  accuracy: 1.0e-5       # OpenSim IK solver convergence tolerance (OpenSim default 1e-5)
+  # OpenSim IK solver convergence tolerance (OpenSim default 1e-5). At 1e-5 the solution
+  # stops where the last digits of the arithmetic steer it: another BLAS kernel
+  # (OPENBLAS_CORETYPE=Sandybridge vs Haswell) moved joint angles by up to 0.17 deg and the
+  # knee by 0.05 deg (Y4 trial 12); at 1e-9 by 1.7e-5 and 2e-6 deg, below what is published.
+  accuracy: 1.0e-9
   constraint_weight: .inf  # the project model has no kinematic constraints; inf = strict
   # Anatomical markers only (not the IMU triads RTH1..3/RSH1..3, as in the paper).
   # Bony landmarks weigh more than skin-surface markers on soft tissue (RTHI, RTIB).

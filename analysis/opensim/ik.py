@@ -19,9 +19,13 @@ filter and then processed in OpenSim, with inverse kinematics computed via OpenS
   succeeded (:func:`analysis.files.atomic_path`).
 
 Performance (paper cohort: 150 trials of 10-14 s at 100 Hz). The project model has 16
-coordinates and no kinematic constraints; OpenSim's default ``accuracy`` 1e-5 is kept because
-1e-4 saves only ~20 % of the solve and moves the knee by up to 0.35 degrees (1e-3: 3.3
-degrees). Locking the contralateral leg was ~7x *slower* in OpenSim 4.6. About 1.7-2.5 ms CPU
+coordinates and no kinematic constraints. ``params/opensim.yaml`` sets ``accuracy`` 1e-9, not
+OpenSim's default 1e-5 (the function's default): at 1e-5 the solver stops where the last digits
+of the arithmetic steer it, and another BLAS kernel (``OPENBLAS_CORETYPE=Sandybridge`` against
+the machine's Haswell) moved joint angles by up to 0.17 degrees and the knee by 0.05 (subject
+Y4, trial 12); at 1e-9 by 1.7e-5 and 2e-6 degrees, below every published digit (README,
+*Checking the published outputs*). 1e-4 would move the knee by up to 0.35 degrees (1e-3:
+3.3 degrees). Locking the contralateral leg was ~7x *slower* in OpenSim 4.6. About 1.7-2.5 ms CPU
 per frame for the solve, plus ~1.5 s per process of imports and model loading, so one process
 runs all of a subject's trials.
 
