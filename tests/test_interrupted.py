@@ -19,7 +19,7 @@ from pathlib import Path
 
 import nbformat
 
-from analysis.hold import HOLD_ENV, held, wait_held
+from analysis.hold import HOLD_ENV, held, wait_for, wait_held
 from analysis.layout import ROOT
 
 #: the rule's outputs under a run's folder (the notebook, its HTML, the figure files)
@@ -59,6 +59,15 @@ def _make(out: Path, build: Path, hold: Path | None = None) -> subprocess.Popen:
     )
 
 
+def _running(pid: int) -> bool:
+    import psutil
+
+    try:
+        return psutil.Process(pid).status() != psutil.STATUS_ZOMBIE
+    except psutil.NoSuchProcess:
+        return False
+
+
 def _leftovers(out: Path) -> list[str]:
     return sorted(p.name for d in ("nb", "fig") for p in (out / d).glob(".*.tmp*"))
 
@@ -82,6 +91,8 @@ def test_killed_stage_leaves_no_finished_looking_output_and_rerun_completes(tmp_
         assert not (out / OUTPUTS[0]).exists() and not (out / OUTPUTS[1]).exists()
         os.killpg(p.pid, signal.SIGTERM)
         p.wait(timeout=120)
+        # make may exit before its recipe (the runner) has finished cleaning up: wait for it
+        wait_for(lambda: not _running(points["notebook-00_example_hinge"]), "the runner's end")
     finally:
         if p.poll() is None:
             os.killpg(p.pid, signal.SIGKILL)
