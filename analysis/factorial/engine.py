@@ -83,9 +83,10 @@ WORKER_WAIT_S = 60.0
 
 
 def source_files() -> list[Path]:
-    """The source files a cell's numbers depend on (for the fingerprint)."""
+    """The source files a cell's numbers depend on (for the fingerprint): every module of the
+    packages, their sub-packages included (core's kinematics, axis, sensors, ...)."""
     pkgs = ("cohort", "core", "factorial")
-    return sorted(p for d in pkgs for p in (PACKAGE_DIR / d).glob("*.py"))
+    return sorted(p for d in pkgs for p in (PACKAGE_DIR / d).rglob("*.py"))
 
 
 def code_fingerprint() -> str:

@@ -218,7 +218,7 @@ def _other_commit(tmp: Path) -> Path:
     ignore = shutil.ignore_patterns("__pycache__")
     shutil.copytree(PACKAGE_DIR, other / "analysis", ignore=ignore)
     shutil.copytree(ROOT / "params", other / "params", ignore=ignore)
-    with open(other / "analysis" / "core" / "pca.py", "a", encoding="utf-8") as fh:
+    with open(other / "analysis" / "core" / "axis" / "pca.py", "a", encoding="utf-8") as fh:
         fh.write("# another commit\n")
     return other
 

@@ -95,3 +95,13 @@ def test_lost_worker_every_cell_once_same_numbers(serial, tmp_path, monkeypatch)
     t = read_dataset(out)
     assert not t.duplicated(["cell_index", "estimator", "orientation"]).any()
     pd.testing.assert_frame_equal(t, table_a)
+
+
+def test_the_code_fingerprint_covers_the_sub_packages():
+    """An edit anywhere in core/ (its sub-packages included) changes the fingerprint that
+    keeps a cached factorial dataset from mixing two versions of the method."""
+    from analysis.factorial.engine import PACKAGE_DIR, source_files
+
+    files = set(source_files())
+    for rel in ("core/axis/pca.py", "core/motion/classify.py", "core/datum/resolve.py"):
+        assert PACKAGE_DIR / rel in files
