@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from analysis import __version__
+from analysis.core.daylong import LONG_RECORDING_S, flexion_from_pieces
 from analysis.core.estimate import DEFAULT_OPTIONS, flexion_from_imus, flexion_from_triads
 from analysis.core.flexion import FlexionResult
 from analysis.core.kinematics.filtering import PAPER_LOWPASS_HZ
@@ -48,19 +49,23 @@ from analysis.io.bids import (
 )
 from analysis.io.imu import (
     ImuRecording,
+    detect_imu_format,
     read_imu,
     read_imu_files,
     read_imu_folder,
     require_signals,
 )
+from analysis.io.knee_table import PARQUET_SUFFIXES, write_knee_csv, write_knee_parquet
 from analysis.io.markers import MarkerData, read_markers
 from analysis.io.mot import write_knee_mot
+from analysis.io.opal import open_opal_pieces
 
 __all__ = [
     "prepared_triads",
     "angle_from_markers",
     "angle_from_marker_data",
     "angle_from_imu",
+    "angle_from_long_opal",
     "angle_from_imu_files",
     "angle_from_imu_folder",
     "angle_from_recording",
@@ -337,11 +342,102 @@ def angle_from_imu(
     ``columns``); ``thigh``/``shank`` name the sensors (label, ID, case-insensitive label,
     alias). The standing recording of ``options.static`` (a path) is read the same way.
     :func:`angle_from_recording` does the rest."""
+    if columns is None and rate_hz is None and options.orientation == "onboard":
+        day = angle_from_long_opal(path, thigh, shank, options)
+        if day is not None:
+            return day
     rec = read_imu(path, [thigh, shank], columns=columns, rate_hz=rate_hz)
     static = None
     if options.static_path is not None:
         static = read_imu(options.static_path, [thigh, shank], columns=columns, rate_hz=rate_hz)
     return angle_from_recording(rec, thigh, shank, options, source=str(path), static=static)
+
+
+class _Pair:
+    """Two named sensors of an :class:`analysis.io.opal.OpalPieces` as the source of
+    :func:`analysis.core.daylong.flexion_from_pieces` (``piece -> (thigh, shank)``)."""
+
+    def __init__(self, pieces, thigh: str, shank: str):
+        self._p, self._names = pieces, (thigh, shank)
+        self.n_samples, self.rate_hz = pieces.n_samples, pieces.rate_hz
+
+    def piece(self, i0: int, i1: int):
+        d = self._p.piece(i0, i1)
+        return d[self._names[0]], d[self._names[1]]
+
+
+def angle_from_long_opal(
+    path: str | Path, thigh: str, shank: str, options: MethodOptions = DEFAULT_OPTIONS
+) -> tuple[np.ndarray, FlexionResult, dict] | None:
+    """Knee flexion of an Opal file longer than :data:`analysis.core.daylong.LONG_RECORDING_S`
+    (sections 2, 3.3 on a day-long recording), read in pieces in bounded memory
+    (:func:`analysis.core.daylong.flexion_from_pieces`: the method on the informative windows,
+    then every sample's angle and motion class); None for another file (not an Opal HDF5
+    file, or a shorter recording: :func:`angle_from_imu` reads it whole). ``info`` as
+    :func:`angle_from_recording`'s, with ``motion`` the day's timeline summary and
+    ``long_recording`` the windows analysed and the rule that chose them."""
+    p = Path(path)
+    try:
+        if detect_imu_format(p) != "apdm-h5":
+            return None
+    except InputError:
+        return None
+    notes: list[str] = []
+    with open_opal_pieces(p, [thigh, shank], notes=notes) as pieces:
+        if not pieces.n_samples > LONG_RECORDING_S * pieces.rate_hz:
+            return None  # also a file without timestamps or rate: read whole, said there
+        pieces.check()
+        (ida, laba), (idb, labb) = pieces.info[thigh], pieces.info[shank]
+        if ida == idb:
+            why = "requested twice" if thigh == shank else f"and {shank!r} name one sensor ({ida})"
+            raise InputError("--thigh/--shank", f"sensor {thigh!r} {why}")
+        static, standing = None, None
+        if options.static_path is not None:
+            static = read_imu(options.static_path, [thigh, shank])
+            sa, sb = _pick(static.sensors, (thigh, shank), str(options.static_path))
+            standing = StaticRecording(sa, sb, where=str(options.static_path))
+        day = flexion_from_pieces(
+            _Pair(pieces, thigh, shank), options, where=str(p), standing=standing
+        )
+        t0_us = pieces.t0_us
+    ex = day.excerpt
+    t0 = float(day.time_s[0])
+    info = {
+        "kind": "imu",
+        "file": str(p),
+        "labels": {"thigh": thigh, "shank": shank},
+        "rate_hz": day.rate_hz,
+        "n_frames": int(day.time_s.size),
+        "geometry": _geometry_info(ex.geometry, "m"),
+        "datum": _datum_info(ex),
+        "method_options": {
+            "orientation": ex.orientation,
+            "orientation_info": ex.orientation_info,
+            "axis": ex.axis_method,
+            "axis_quality": ex.axis_quality,
+            "warnings": list(ex.warnings),
+        },
+        "format": "apdm-h5",
+        "clock": f"Opal Time, s since {t0_us} us after the Unix epoch",
+        "sensors": {
+            "thigh": {"id": ida, "label": laba, "format": "apdm-h5", "file": str(p)},
+            "shank": {"id": idb, "label": labb, "format": "apdm-h5", "file": str(p)},
+        },
+        "sha256": _sha256(p),
+        "reading_notes": notes + ([] if static is None else list(static.notes)),
+        "motion": day.summary,
+        "long_recording": {
+            **day.selection,
+            "windows_s": [[round(a - t0, 3), round(b - t0, 3)] for a, b in day.windows],
+            "motion_of_windows": ex.result.motion.as_dict()["seconds"],
+        },
+    }
+    if static is not None:
+        sfiles = list(dict.fromkeys(i.path for i in static.info.values()))
+        info["datum"]["static_sha256"] = (
+            _sha256(Path(sfiles[0])) if len(sfiles) == 1 else {f: _sha256(Path(f)) for f in sfiles}
+        )
+    return day.time_s - t0, day.result, info
 
 
 def angle_from_imu_files(
@@ -459,6 +555,10 @@ def _sign_record(res: FlexionResult) -> dict:
     }
 
 
+#: the ``info`` entries that have their own place in the sidecar
+_NOT_INPUTS = ("rate_hz", "datum", "method_options", "motion", "long_recording")
+
+
 def method_sidecar(res: FlexionResult, info: dict, outputs: dict) -> dict:
     """The JSON sidecar of a result (section 2: the axis in both IMU frames, its quality,
     every sign rule's verdict, the motion classes, the datum, the inputs and their sha256,
@@ -478,12 +578,13 @@ def method_sidecar(res: FlexionResult, info: dict, outputs: dict) -> dict:
         **_sign_record(res),
         "eq2_helper": {"A": res.helper_A, "B": res.helper_B},
         "warnings": list(res.warnings),
-        "motion": None if res.motion is None else res.motion.as_dict(),
+        "motion": info["motion"]
+        if "motion" in info
+        else (None if res.motion is None else res.motion.as_dict()),
         "datum": info.get("datum"),
         "method_options": info.get("method_options"),
-        "inputs": {
-            k: v for k, v in info.items() if k not in ("rate_hz", "datum", "method_options")
-        },
+        **({"long_recording": info["long_recording"]} if "long_recording" in info else {}),
+        "inputs": {k: v for k, v in info.items() if k not in _NOT_INPUTS},
         "outputs": outputs,
     }
 
@@ -513,15 +614,22 @@ def write_outputs(
 ) -> Path:
     """Write ``out`` and its JSON sidecar (same stem, :func:`method_sidecar`); returns the
     sidecar's path. ``out`` is a CSV ``time_s,flexion_deg`` (one row per input sample, empty
-    where the angle cannot be computed), or, named ``.mot``/``.sto``, an OpenSim Storage table
-    ``time, knee_angle_<side>`` in degrees (:func:`analysis.io.mot.write_knee_mot`; ``side``
-    by :func:`knee_side`). InputError naming ``out`` when it cannot be written."""
+    where the angle cannot be computed; :func:`analysis.io.knee_table.write_knee_csv`), named
+    ``.parquet``/``.pq`` the same columns as a Parquet table (null where not computable;
+    :func:`analysis.io.knee_table.write_knee_parquet`), or, named ``.mot``/``.sto``, an
+    OpenSim Storage table ``time, knee_angle_<side>`` in degrees
+    (:func:`analysis.io.mot.write_knee_mot`; ``side`` by :func:`knee_side`). InputError naming
+    ``out`` when it cannot be written."""
     out = Path(out)
     sidecar = out.with_suffix(".json")
-    opensim = out.suffix.lower() in (".mot", ".sto")
+    suffix = out.suffix.lower()
+    opensim = suffix in (".mot", ".sto")
+    parquet = suffix in PARQUET_SUFFIXES
     if opensim:
         col = f"knee_angle_{knee_side(info, side)}"
         outputs = {"mot": str(out), "columns": ["time", col], "inDegrees": True}
+    elif parquet:
+        outputs = {"parquet": str(out), "columns": ["time_s", "flexion_deg"]}
     else:
         outputs = {"csv": str(out), "columns": ["time_s", "flexion_deg"]}
     meta = method_sidecar(res, info, outputs)
@@ -529,11 +637,10 @@ def write_outputs(
         out.parent.mkdir(parents=True, exist_ok=True)
         if opensim:
             write_knee_mot(out, time_s, res.flexion_deg, col)
+        elif parquet:
+            write_knee_parquet(out, time_s, res.flexion_deg, sidecar=sidecar.name)
         else:
-            lines = ["time_s,flexion_deg"]
-            for t, v in zip(time_s.tolist(), res.flexion_deg.tolist(), strict=True):
-                lines.append(f"{t:.6f}," + (f"{v:.6f}" if np.isfinite(v) else ""))
-            out.write_text("\n".join(lines) + "\n")
+            write_knee_csv(out, time_s, res.flexion_deg)
         sidecar.write_text(json.dumps(meta, indent=2) + "\n")
     except OSError as e:
         raise InputError(out, f"cannot write output: {e.strerror or e}") from None

@@ -34,10 +34,16 @@ sidecar records both, with the axis quality figure and the orientation diagnosti
 Outputs (:func:`analysis.angle.write_outputs`): ``OUT.mot``/``OUT.sto`` is an OpenSim Storage
 table ``time, knee_angle_<side>`` in degrees (``--side``, else from the thigh's name);
 ``OUT.csv`` with header ``time_s,flexion_deg``,
-one row per input sample (empty ``flexion_deg`` where it cannot be computed), and ``OUT.json``
+one row per input sample (empty ``flexion_deg`` where it cannot be computed), ``OUT.parquet``
+the same two columns as a Parquet table (null where not computable), and ``OUT.json``
 (same stem) with the knee axis in both IMU frames, PCA quality, sample rate, sign rule and
 margin, the datum (value, rule, evidence, one-sigma uncertainty), the inputs (file, sha256,
 labels) and the package version.
+
+An Opal file longer than :data:`analysis.core.daylong.LONG_RECORDING_S` (2 h) with the onboard
+orientation is read in pieces in bounded memory (:func:`analysis.angle.angle_from_long_opal`:
+the method on its informative windows, every sample's angle, a summary of the day's motion
+classes in the sidecar).
 
 Bad input (missing file, unknown extension, corrupt file, unknown label, too few usable
 frames, undefined axis, a bad datum option, a static recording that is not a quiet upright
@@ -173,7 +179,8 @@ def build_parser() -> argparse.ArgumentParser:
     a.add_argument(
         "--out",
         metavar="OUT.csv",
-        help="output CSV, or OUT.mot / OUT.sto for an OpenSim Storage table (+ .json)",
+        help="output CSV, OUT.parquet for a Parquet table, or OUT.mot / OUT.sto for an OpenSim "
+        "Storage table (+ .json)",
     )
     a.add_argument(
         "--out-bids",

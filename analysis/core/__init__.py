@@ -17,13 +17,14 @@ or the method on two sensors' arrays, one record of what travels together::
 
 Sub-packages by job, lowest layer first: ``kinematics``, ``axis``, ``sensors`` and ``motion``,
 ``sign`` and ``datum``; this package's own modules (``flexion``, ``estimate``, ``options``,
-``circumferential``) use them all (docs/architecture.md)."""
+``daylong``, ``circumferential``) use them all (docs/architecture.md)."""
 
 from analysis.exports import lazy_exports
 
 __exports__ = {
     "DatumResult": "datum.resolve",
     "AXIS_ESTIMATORS": "estimate",
+    "DayFlexion": "daylong",
     "FlexionResult": "flexion",
     "FlexionThresholds": "flexion",
     "ImuFlexion": "estimate",
@@ -37,6 +38,7 @@ __exports__ = {
     "circumferential_angle_deg": "circumferential",
     "classify_motion": "motion.classify",
     "flexion_angle_zxy": "axis.pca",
+    "flexion_from_pieces": "daylong",
     "flexion_from_imus": "estimate",
     "flexion_from_triads": "estimate",
     "knee_flexion": "flexion",

@@ -76,6 +76,7 @@ from analysis.core.kinematics.vertical import (
 )
 from analysis.core.options import MethodOptions, StaticRecording
 from analysis.core.sensors.imu import ImuSeries
+from analysis.core.sensors.onboard import OnboardCheck
 from analysis.core.sensors.orientation import estimate_orientations
 from analysis.core.sensors.simimu import SimulatedIMU, simulated_imu
 from analysis.errors import InputError
@@ -127,7 +128,9 @@ class ImuFlexion:
     paired series (inside ``span_s`` when given, with the orientations actually used); the
     orientation source and its diagnostics, the axis estimator and its quality figure, and
     the method options' warnings (the PCA result's own, and the datum's, are in
-    ``result.warnings``); the datum applied and every datum computed (as :class:`TriadFlexion`)."""
+    ``result.warnings``); the datum applied and every datum computed (as :class:`TriadFlexion`);
+    the onboard check (``orientation="onboard"``), whose constant rotations a recording read in
+    pieces applies to its other samples (:mod:`analysis.core.daylong`)."""
 
     result: FlexionResult
     time_s: np.ndarray
@@ -142,6 +145,7 @@ class ImuFlexion:
     warnings: tuple[str, ...] = ()
     datum: DatumResult | None = None
     datums: dict = field(default_factory=dict)
+    onboard: OnboardCheck | None = None
 
 
 def _interp_rows(t_src: np.ndarray, x: np.ndarray, t_new: np.ndarray) -> np.ndarray:
@@ -579,4 +583,5 @@ def flexion_from_imus(
         est.warnings,
         chosen,
         datums,
+        est.onboard,
     )

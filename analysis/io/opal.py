@@ -28,12 +28,13 @@ same folder, then :func:`os.replace`).
 
 from __future__ import annotations
 
+import contextlib
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 
 from analysis.core.sensors.imu import ImuSeries
 from analysis.core.sensors.sync import vicon_time_s
@@ -41,8 +42,13 @@ from analysis.errors import InputError
 from analysis.files import atomic_path, check_input_file
 from analysis.io._common import read_note
 
+if TYPE_CHECKING:
+    import pandas as pd
+
 __all__ = [
     "OpalSensor",
+    "OpalPieces",
+    "open_opal_pieces",
     "read_opal",
     "sensor_names",
     "read_annotations",
@@ -408,6 +414,8 @@ def read_annotations(path: str | Path) -> pd.DataFrame:
 
     The external trigger is the annotation ``"Trigger"`` (architecture "Opal HDF5").
     """
+    import pandas as pd
+
     p = check_input_file(path)
     empty = pd.DataFrame(
         {
@@ -551,6 +559,112 @@ def write_opal(
             _write_sensor(f, sid, by_id[sid], checked[by_id[sid]])
         f.create_dataset("Annotations", data=ann, dtype=ANNOTATION_DTYPE, track_times=False)
     return target
+
+
+class OpalPieces:
+    """Two (or more) sensors of one Opal file, read in pieces of samples (a day-long
+    recording in bounded memory; :func:`open_opal_pieces`).
+
+    ``n_samples`` the fewest timestamps of the sensors (:meth:`check`: every dataset read is
+    there, of that length), ``rate_hz`` the first sensor's ``Sample
+    Rate`` (else from its first Time steps), ``info`` name -> (sensor ID, label), ``t0_us``
+    the time origin (the earliest first timestamp, as :func:`analysis.io.imu.read_imu` has
+    it). :meth:`piece` reads samples ``[i0, i1)`` of each sensor asked for as an
+    :class:`~analysis.core.sensors.imu.ImuSeries` (orientation, gyroscope, accelerometer;
+    the magnetometer is not read: the onboard orientation does not use it), each dataset
+    sliced by h5py so that only the piece is in memory; the signals are read in the file's
+    dtype (an Opal's float32) and widened piece by piece."""
+
+    def __init__(self, p: Path, f, sids: dict[str, str], labels: dict[str, str], notes: list):
+        self.path, self._f, self._sids = p, f, sids
+        self.info = {n: (sid, labels[sid] or sid) for n, sid in sids.items()}
+        first = next(iter(sids.values()))
+        lens = {}
+        for sid in sids.values():
+            base = f"/Sensors/{sid}"
+            keys = [f"{base}/Time", f"{base}/Gyroscope", f"/Processed/{sid}/Orientation"]
+            if f"{base}/Accelerometer" in f:
+                keys.append(f"{base}/Accelerometer")
+            for key in keys:
+                lens[key] = int(f[key].shape[0]) if key in f else None
+        self._lens = lens
+        times = [v for k, v in lens.items() if k.endswith("/Time") and v is not None]
+        self.n_samples = min(times) if len(times) == len(sids) else 0
+        t0 = [int(f[f"/Sensors/{sid}/Time"][0]) for sid in sids.values() if self.n_samples]
+        self.t0_us = min(t0) if t0 else 0
+        self.rate_hz = float("nan")
+        if self.n_samples > 1:
+            probe = np.asarray(f[f"/Sensors/{first}/Time"][: min(self.n_samples, 4096)])
+            with contextlib.suppress(InputError, TypeError, ValueError):  # read whole: said there
+                self.rate_hz = _named_rate(p, f, first, probe.astype(np.uint64), notes)
+        self._acc = {n: f"/Sensors/{sid}/Accelerometer" in f for n, sid in sids.items()}
+
+    def check(self) -> None:
+        """InputError naming a missing dataset, or the shortest one unless every dataset read
+        has ``n_samples`` (pieces pair the sensors sample by sample)."""
+        for key, n in self._lens.items():
+            if n is None:
+                raise InputError(f"{self.path}:{key}", "missing dataset")
+        key = min(self._lens, key=self._lens.get)
+        if self._lens[key] != max(self._lens.values()):
+            raise InputError(
+                f"{self.path}:{key}",
+                f"has {self._lens[key]} samples but another dataset {max(self._lens.values())}",
+            )
+
+    def _slice(self, key: str, i0: int, i1: int, ncols: int | None) -> np.ndarray:
+        where = f"{self.path}:{key}"
+        try:
+            arr = np.asarray(self._f[key][i0:i1])
+        except (OSError, RuntimeError, ValueError) as exc:
+            raise InputError(
+                where, f"unreadable (truncated or corrupt file: {' '.join(str(exc).split())[:80]})"
+            ) from None
+        if ncols is not None and (arr.ndim != 2 or arr.shape[1] != ncols):
+            raise InputError(where, f"must have shape (N, {ncols}), found {arr.shape}")
+        if ncols is None:
+            return _as_kind(arr, "time", where)
+        if not np.issubdtype(arr.dtype, np.number):
+            raise InputError(where, f"must be numeric, found dtype {arr.dtype}")
+        return arr
+
+    def piece(self, i0: int, i1: int) -> dict[str, ImuSeries]:
+        """Samples ``[i0, i1)`` of each sensor, times in s since :attr:`t0_us`."""
+        out = {}
+        for n, sid in self._sids.items():
+            base = f"/Sensors/{sid}"
+            t_us = self._slice(f"{base}/Time", i0, i1, None).astype(np.int64)
+            out[n] = ImuSeries(
+                (t_us - self.t0_us) / 1e6,
+                self._slice(f"/Processed/{sid}/Orientation", i0, i1, 4),
+                self._slice(f"{base}/Gyroscope", i0, i1, 3),
+                self._slice(f"{base}/Accelerometer", i0, i1, 3) if self._acc[n] else None,
+            )
+        return out
+
+
+@contextmanager
+def open_opal_pieces(path: str | Path, labels, *, notes: list[str] | None = None):
+    """The sensors ``labels`` of an Opal v5 file as an :class:`OpalPieces` (names resolved as
+    :func:`read_opal` resolves them; a name the file lacks is a one-line InputError listing
+    what it has), the file open while the context lasts."""
+    import h5py
+
+    p = check_input_file(path)
+    notes = [] if notes is None else notes
+    with _corrupt_guard(p), _open(p) as f:
+        if "Sensors" not in f or not isinstance(f["Sensors"], h5py.Group):
+            raise InputError(f"{p}:/Sensors", _no_sensors_group(f))
+        known = {sid: _lenient_label(f, sid) for sid in sorted(f["Sensors"].keys())}
+        sids = {}
+        for name in dict.fromkeys(str(x) for x in labels):
+            sid = _resolve(p, known, name)
+            if sid is None:
+                raise InputError(
+                    f"{p}:{name}", f"sensor not found; available: {', '.join(sensor_names(p))}"
+                )
+            sids[name] = sid
+        yield OpalPieces(p, f, sids, known, notes)
 
 
 def validate_timestamps(

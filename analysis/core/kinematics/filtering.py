@@ -47,6 +47,8 @@ missing third marker cannot be reconstructed from the other two without extra as
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 import pandas as pd
 from scipy.interpolate import CubicSpline, PchipInterpolator
@@ -106,7 +108,14 @@ def butter_zero_phase_sos(
         wc = w / (np.sqrt(2.0) - 1.0) ** (1.0 / (2 * order))
         fc = float(np.arctan(wc) * rate_hz / np.pi)
         fc = min(fc, 0.999 * nyq)
-    return butter(order, fc, btype="low", fs=rate_hz, output="sos")
+    return _butter_sos(int(order), fc, float(rate_hz)).copy()
+
+
+@lru_cache(maxsize=256)
+def _butter_sos(order: int, fc_hz: float, rate_hz: float) -> np.ndarray:
+    """The Butterworth design of :func:`butter_zero_phase_sos`, once per (order, cutoff, rate):
+    a day-long recording read in pieces filters each piece with the same few designs."""
+    return butter(order, fc_hz, btype="low", fs=rate_hz, output="sos")
 
 
 def zero_phase_response(sos: np.ndarray, freqs_hz: np.ndarray, rate_hz: float) -> np.ndarray:

@@ -161,6 +161,10 @@ class OnboardCheck:
         ups) and ``up_tilt_deg`` (their mean from +Z); empty without accelerometers or when
         the mean specific force is not near g.
     notes : what was corrected (one line each); warnings : what could not be trusted.
+    up_rotation : (3, 3) the rotation of the global frame applied to both (step 2), or None.
+    The corrected orientation of a sensor is ``up_rotation @ D_file @ check.c_o_s`` (a
+    realigned frame; identity otherwise), so that a recording read in pieces gets the
+    corrections of the check made on its informative windows (:mod:`analysis.core.daylong`).
     """
 
     q_thigh_wxyz: np.ndarray
@@ -170,6 +174,14 @@ class OnboardCheck:
     up: dict = field(default_factory=dict)
     notes: tuple[str, ...] = ()
     warnings: tuple[str, ...] = ()
+    up_rotation: np.ndarray | None = None
+
+    def corrected(self, name: str, d_file: np.ndarray) -> np.ndarray:
+        """The corrected orientation matrices (N, 3, 3) of sensor ``name`` ("thigh" or
+        "shank") from the file's ``d_file`` (N, 3, 3): the check's constant rotations."""
+        fc = self.thigh if name == "thigh" else self.shank
+        d = d_file @ fc.c_o_s if fc.verdict == "realigned" else d_file
+        return d if self.up_rotation is None else self.up_rotation @ d
 
     def info(self) -> dict:
         return {
@@ -399,4 +411,4 @@ def check_onboard(thigh, shank, rate_hz: float) -> OnboardCheck:
         qa, qb = np.asarray(thigh.quat_wxyz, float), np.asarray(shank.quat_wxyz, float)
     else:
         qa, qb = (matrix_to_quat_wxyz(d) for d in mats)
-    return OnboardCheck(qa, qb, checks[0], checks[1], up, tuple(notes), tuple(warns))
+    return OnboardCheck(qa, qb, checks[0], checks[1], up, tuple(notes), tuple(warns), e)

@@ -45,7 +45,7 @@ from analysis.core.kinematics.geometry import geometry_from_accelerometers
 from analysis.core.kinematics.linalg import gemv, mtv, mv
 from analysis.core.kinematics.rotations import quat_wxyz_to_matrix
 from analysis.core.kinematics.segments import PairedSegments
-from analysis.core.sensors.onboard import check_onboard
+from analysis.core.sensors.onboard import OnboardCheck, check_onboard
 from analysis.errors import AxisError, InputError
 
 __all__ = [
@@ -111,6 +111,8 @@ class OrientationEstimate:
     method : one of :data:`ORIENTATIONS`.
     info : diagnostics (JSON-serialisable numbers and strings), e.g. the heading figures.
     warnings : one-line caveats.
+    onboard : the :class:`~analysis.core.sensors.onboard.OnboardCheck` (``"onboard"`` only):
+        its constant rotations correct more samples of the same recording.
     """
 
     q_thigh_wxyz: np.ndarray
@@ -118,6 +120,7 @@ class OrientationEstimate:
     method: str
     info: dict = field(default_factory=dict)
     warnings: tuple[str, ...] = ()
+    onboard: OnboardCheck | None = None
 
 
 def _contiguous(x, name: str, where: str) -> np.ndarray:
@@ -357,6 +360,7 @@ def _estimate(thigh, shank, rate_hz, method, heading_window_s, vqf_params, where
             method,
             {"onboard_check": chk.info()},
             chk.notes + chk.warnings,
+            chk,
         )
     if method == "vqf-offline":
         for name, s in (("thigh", thigh), ("shank", shank)):
