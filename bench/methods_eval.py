@@ -67,7 +67,7 @@ def bench_online(runs: int, h=None) -> dict:
         "benchmark": "online axis + angle (forgetting, tau 30 s), 1 h at 128 Hz in 1-min chunks",
         "median_s": med,
         "runs": runs,
-        "target": ">= 1e6 samples/s (1 h in <= 0.5 s)",
+        "target": ">= 5e6 samples/s (1 h in <= 0.092 s; goal 1e7)",
         "note": f"{h.t_s.size / med / 1e6:.2f} million samples/s",
     }
 

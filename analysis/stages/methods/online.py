@@ -60,11 +60,11 @@ def online_compare(
     batch_flexion_deg, batch_axis_b = batch.flexion_deg, batch.axis_B
     out = {}
     for name, lam in (("lam1", 1.0), ("tau", forgetting_factor(tau_s, rate_hz))):
-        r = OnlineAxis(lam, sign_reference_B=batch_axis_b).update(q_a, q_b, gyro_a, gyro_b, time_s)
+        o = OnlineAxis(lam, sign_reference_B=batch_axis_b)
+        r = o.update(q_a, q_b, gyro_a, gyro_b, time_s)
         out[f"converge_{name}_s"] = convergence_time_s(time_s, r.axis_B, batch_axis_b, tol_deg)
         out[f"rmse0_online_{name}_deg"] = rmse(batch_flexion_deg, r.flexion_deg).zero_mean
-        fin = np.flatnonzero(np.isfinite(r.axis_B).all(axis=1))
-        last = r.axis_B[fin[-1]] if fin.size else np.full(3, np.nan)
+        last = o.current_axes()[1]  # after the last sample
         out[f"final_axis_diff_{name}_deg"] = float(
             np.degrees(np.arccos(np.clip(abs(float(last @ batch_axis_b)), 0.0, 1.0)))
         )

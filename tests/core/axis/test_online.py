@@ -49,13 +49,28 @@ def test_forgetting_one_equals_the_batch_estimate(gait):
         relative_angular_velocity(d_a, d_b, h.gyro_thigh_rad_s, h.gyro_shank_rad_s, f) for f in "AB"
     ]
     batch_a, batch_b = (estimate_axis(x).axis for x in w)
-    r = _feed(OnlineAxis(1.0, sign_reference_B=batch_b), h, chunk=h.t_s.size)
+    r = _feed(OnlineAxis(1.0, sign_reference_B=batch_b, refresh_samples=1), h, chunk=h.t_s.size)
     np.testing.assert_allclose(r["axis_B"][-1], batch_b, atol=1e-9)
     np.testing.assert_allclose(np.abs(r["axis_A"][-1] @ batch_a), 1.0, atol=1e-12)
-    # after every sample, the axis is the batch axis of the samples so far
+    # refreshed after every sample, the axis is the batch axis of the samples so far
     k = 1234
     head = estimate_axis(w[1][: k + 1]).axis
     np.testing.assert_allclose(np.abs(r["axis_B"][k] @ head), 1.0, atol=1e-12)
+    # refreshed every 16th sample (the default), it is the batch axis of the samples up to the
+    # last refresh (sample 16 j - 1), held until the next one
+    held = _feed(OnlineAxis(1.0, sign_reference_B=batch_b), h, chunk=997)
+    last = (k + 1) // 16 * 16 - 1
+    assert last < k
+    head = estimate_axis(w[1][: last + 1]).axis
+    np.testing.assert_allclose(np.abs(held["axis_B"][last : k + 1] @ head), 1.0, atol=1e-12)
+    assert np.array_equal(held["axis_B"][last + 1], held["axis_B"][last])
+    # after the last sample (not a refresh sample), the current axes are the batch axes
+    o = OnlineAxis(1.0, sign_reference_B=batch_b, refresh_samples=7)
+    _feed(o, h, chunk=1000)
+    assert h.t_s.size % 7 != 0
+    a_now, b_now = o.current_axes()
+    np.testing.assert_allclose(b_now, batch_b, atol=1e-9)
+    np.testing.assert_allclose(abs(a_now @ batch_a), 1.0, atol=1e-12)
     # the last angle is eqs. 2-3 with the final axes (up to whole turns)
     theta, _, _ = flexion_from_axes(d_a, d_b, r["axis_A"][-1], r["axis_B"][-1])
     diff = (r["flexion_deg"][-1] - theta[-1] + 180.0) % 360.0 - 180.0
