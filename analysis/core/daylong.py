@@ -19,8 +19,9 @@ keeps only the output (time and angle, float64) and one label code a sample:
    :data:`MIN_BLOCK_SPEED_RAD_S`, widened by :data:`MARGIN_S` either side (the standing or
    sitting before and after a bout: the context of the motion classes, the sign rules and the
    datum), joined where they touch. When they last more than :data:`MAX_EXCERPT_S` in all,
-   whole windows are taken, evenly spread over the recording, until that total (the first
-   one cut when it alone is longer). No informative block (a day without knee motion): blocks
+   whole windows are taken, evenly spread over the recording, as long as they fit in that
+   total (never a window cut short: it would change the mix of postures the datum sees; only
+   a first window longer than the total is cut). No informative block (a day without knee motion): blocks
    spread evenly over the recording, :data:`MAX_EXCERPT_S` of them in all (the axis is then
    refused as for any recording without motion). A static interval (``options.static``) is
    always part of the windows.
@@ -188,15 +189,15 @@ def informative_windows(
         rule = "informative windows spread evenly (capped)"
         f = cap / total
         idx = np.unique(np.floor(np.arange(int(np.ceil(f * len(runs)))) / f).astype(int))
+        # whole windows only: a window cut short would change the mix of postures the datum
+        # and the sign rules see (measured: a 4-h file's datum moved 0.6 deg with a cut one)
         chosen, got = [], 0
         for k in idx.tolist():
             a, b = runs[k]
-            take = min(b - a, cap - got)
-            if take <= 0:
-                break
-            chosen.append((a, a + take))
-            got += take
-        runs = chosen
+            if got + (b - a) <= cap:
+                chosen.append((a, b))
+                got += b - a
+        runs = chosen or [(runs[idx[0]][0], runs[idx[0]][0] + cap)]
     out = [(a * block_n, min(b * block_n, n_samples)) for a, b in runs]
     if force is not None:
         out.append(force)

@@ -115,7 +115,11 @@ def test_windows_widened_capped_forced_or_spread(monkeypatch):
     assert fig["rule"].startswith("no informative block") and len(none) == 10
     assert none[0][0] == 0 and none[-1][1] == n_blocks * block_n  # spread over the recording
     capped, fig = informative_windows(speed, block_n, n_blocks * block_n, rate)
-    assert fig["rule"].endswith("(capped)") and sum(b - a for a, b in capped) == 10 * block_n
+    assert fig["rule"].endswith("(capped)")  # 3 windows of 7 blocks, room for 10: one, whole
+    assert capped == [got[0]]
+    monkeypatch.setattr(daylong, "MAX_EXCERPT_S", 5 * daylong.BLOCK_S)  # shorter than one
+    capped, _ = informative_windows(speed, block_n, n_blocks * block_n, rate)
+    assert capped == [(got[0][0], got[0][0] + 5 * block_n)]
 
 
 def test_summary_counts_and_caps_the_runs(monkeypatch):
