@@ -14,6 +14,9 @@ script, and written to ``<out>/benchmarks.csv`` and ``<out>/benchmarks.md``:
   the Makefile's two parallel jobs (stated as an extrapolation);
 * the factorial study (:mod:`bench.factorial_eval`): the cost of one cell per design and its
   projected wall time on N workers, and the scaling from 1 to 2 local Dask workers;
+* the command end to end against the recording's length (:mod:`bench.cost_vs_length`: 1 h,
+  4 h and 24 h two-sensor Opal files, wall time, peak resident memory, x calib, the log-log
+  slope), its own table and plot (``cost_vs_length.md``, ``.png``; ``--no-lengths`` skips it);
 * with ``--full``: a cold ``make all`` into a temporary folder, wall time and the peak
   resident memory of the largest process.
 """
@@ -284,6 +287,9 @@ def main(argv=None) -> int:
     ap.add_argument("--runs", type=int, default=5, help="repeats of the fast benchmarks")
     ap.add_argument("--slow-runs", type=int, default=2, help="repeats of generation and IK")
     ap.add_argument("--full", action="store_true", help="also time a cold make all (about 15 min)")
+    ap.add_argument(
+        "--no-lengths", action="store_true", help="skip the 1 h / 4 h / 24 h command table"
+    )
     args = ap.parse_args(argv)
     from bench.factorial_eval import bench_factorial_cells, bench_factorial_scaling
     from bench.methods_eval import bench_methods_per_trial, bench_offline, bench_online
@@ -312,6 +318,11 @@ def main(argv=None) -> int:
     ]
     (out / "benchmarks.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
+    if not args.no_lengths:
+        from bench.cost_vs_length import main as lengths
+
+        print("\nangle --imu end to end against the recording's length:")
+        lengths(["--runs", str(args.slow_runs), "--out", str(out)])
     return 0
 
 
