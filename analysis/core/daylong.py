@@ -147,7 +147,8 @@ def _quat_conj_mul(p: np.ndarray, q: np.ndarray) -> np.ndarray:
 
 
 def relative_speed_rad_s(q_a_wxyz: np.ndarray, q_b_wxyz: np.ndarray, rate_hz: float) -> np.ndarray:
-    """(N - 1,) the relative angular speed between consecutive samples (rad/s): the angle of
+    """(N - 1,) the relative angular speed between consecutive samples (rad/s; the norm of
+    eq. 1's relative angular velocity, from the orientations alone): the angle of
     ``r_k* r_{k+1}`` with ``r = q_A* q_B`` the relative orientation (module docstring, step 1),
     times ``rate_hz``; NaN where a quaternion is missing."""
     r = _quat_conj_mul(np.asarray(q_a_wxyz, float), np.asarray(q_b_wxyz, float))
@@ -264,7 +265,7 @@ def timeline_summary(codes: np.ndarray, rate_hz: float, t0_s: float = 0.0) -> di
     }
 
 
-def _scan(source, n: int, rate: float, piece_n: int, block_n: int) -> tuple[np.ndarray, np.ndarray]:
+def _scan(source, n: int, rate: float, piece_n: int, block_n: int, where: str):
     """Step 1: the blocks' mean relative speed (rad/s) and every sample's time (s)."""
     time_s = np.empty(n, np.float64)
     sums = np.zeros(-(-n // block_n))
@@ -274,11 +275,11 @@ def _scan(source, n: int, rate: float, piece_n: int, block_n: int) -> tuple[np.n
         i1 = min(i0 + piece_n, n)
         a, b = source.piece(i0, i1)
         if a.quat_wxyz is None or b.quat_wxyz is None:
-            raise InputError("imu", "no onboard orientation for a sensor")
+            raise InputError(where, "no onboard orientation for a sensor")
         if not np.array_equal(a.time_s, b.time_s):
             k = i0 + int(np.flatnonzero(a.time_s != b.time_s)[0])
             raise InputError(
-                "imu",
+                where,
                 f"the two sensors' timestamps differ at sample {k}: a recording longer than "
                 f"{LONG_RECORDING_S / 3600:g} h is read in pieces only when its sensors share "
                 "their timestamps (one Opal recording)",
@@ -297,7 +298,7 @@ def _scan(source, n: int, rate: float, piece_n: int, block_n: int) -> tuple[np.n
             counts[lo : lo + m] += np.bincount(idx[ok] - lo, minlength=m)
         prev = (a.quat_wxyz[-1:], b.quat_wxyz[-1:])
     if n > 1 and not np.all(np.diff(time_s) > 0):
-        raise InputError("imu", "sensor timestamps are not strictly increasing")
+        raise InputError(where, "sensor timestamps are not strictly increasing")
     with np.errstate(invalid="ignore"):
         return sums / counts, time_s
 
@@ -326,7 +327,7 @@ def flexion_from_pieces(
     rate0 = float(source.rate_hz)
     block_n = max(int(round(BLOCK_S * rate0)), 1)
     piece_n = max(int(round(PIECE_S * rate0 / block_n)), 1) * block_n
-    block_speed, time_s = _scan(source, n, rate0, piece_n, block_n)
+    block_speed, time_s = _scan(source, n, rate0, piece_n, block_n, where)
     force = None
     if options.static_interval_s is not None:
         t = time_s - time_s[0]
