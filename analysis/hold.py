@@ -41,8 +41,8 @@ def hold_point(name: str, key: object = "") -> None:
     stem = _stem(name, key)
     marker = folder / f"{stem}.held"
     folder.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(marker, f"{os.getpid()}\n")  # whole or absent for :func:`held`
-    try:
+    try:  # the marker is written inside: a signal right after it still removes it
+        atomic_write_text(marker, f"{os.getpid()}\n")  # whole or absent for :func:`held`
         while not ((folder / f"{stem}.go").exists() or (folder / "all.go").exists()):
             time.sleep(_POLL_S)
     finally:
