@@ -209,6 +209,9 @@ def _execute(notebook: str | Path, tmp: Path, parameters: dict, log: Path) -> No
 
 
 def _terminated(signum, frame):
+    # make signals its recipe too when the group is signalled: a second SIGTERM during the
+    # clean-up would cut it short (a partial notebook or a hold marker left behind)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
     raise SystemExit(128 + signum)
 
 
