@@ -48,6 +48,8 @@ import numpy as np
 from scipy.ndimage import maximum_filter1d, minimum_filter1d
 from scipy.signal import butter, sosfiltfilt
 
+from analysis.core.motion.features import true_runs as _runs
+
 __all__ = [
     "ANNOTATION_LABELS",
     "REQUIRED_COORDINATES",
@@ -117,11 +119,6 @@ _G = 9.80665
 def _lowpass(x: np.ndarray, cutoff_hz: float, rate_hz: float) -> np.ndarray:
     sos = butter(2, min(cutoff_hz, 0.4 * rate_hz), fs=rate_hz, output="sos")
     return sosfiltfilt(sos, x) if x.size > 15 else x
-
-
-def _runs(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    d = np.diff(np.concatenate([[0], np.asarray(mask, np.int8), [0]]))
-    return np.nonzero(d == 1)[0], np.nonzero(d == -1)[0]
 
 
 def _min_runs(mask: np.ndarray, n: int) -> np.ndarray:
