@@ -48,25 +48,13 @@ KNOWN_GAPS: dict[tuple[str, str, str, str], str] = {
         "r",
         "markers",
         "labels",
-    ): "85 %: 107 of the 266 scored seated samples are rising or lowering: the seated thigh keeps moving, so the passages reach half into the seated dwells",
+    ): "88 %: 98 of the 266 scored seated samples are rising or lowering: the right thigh turns on the seat while the trunk leans before seat-off and after touch-down, so the passages start before the pelvis leaves the seat (the annotation's rise starts at seat-off)",
     (
         "STSAsym1",
         "r",
         "imu",
         "labels",
-    ): "82 %: as on the marker path (seated samples taken by the passages)",
-    (
-        "STSAsym1",
-        "l",
-        "imu",
-        "labels",
-    ): "80 %: the virtual IMUs' accelerometer geometry biases the thigh's long axis, so rises and sits are entered late (sitting or unknown)",
-    (
-        "STSweakLegs1",
-        "r",
-        "imu",
-        "labels",
-    ): "85 %: the start of each lowering is still standing (73 samples): the biased thigh axis leaves the upright zone late",
+    ): "88 %: as on the marker path (the same 98 seated samples)",
 }
 
 

@@ -210,6 +210,19 @@ def test_datum_evidence_within_its_uncertainty_of_the_truth(kind, rule, path, pl
     assert abs(offset) <= 2.0 * e.uncertainty_deg, (offset, e)
 
 
+@pytest.mark.parametrize("path", PATHS)
+def test_relaxed_standing_says_what_made_its_samples_upright(path):
+    """The relaxed standing evidence takes its upright samples from the motion classes, not from
+    the joint geometry's test: its detail says so, and does not claim a geometry is missing."""
+    c = _case("sts-normal", path)
+    s, r, g = c["s"], c["est"].result, c["est"].geometry
+    assert g.u_a is not None and g.u_b is not None
+    e = DE.standing_datum(c["tilt"], s * r.axis_A, s * r.axis_B, g.u_a, g.u_b, c["tl"])
+    assert e.applicable, e
+    assert "upright by the motion classes' standing" in e.detail
+    assert "no joint geometry" not in e.detail
+
+
 def test_the_running_prior_is_the_calibrated_constant():
     """No cadence dependence (the real 5 m/s run contradicts the earlier rising table), and a
     one-sigma above the confident bound: a running datum is always flagged."""

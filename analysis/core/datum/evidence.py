@@ -174,6 +174,19 @@ def vertical_angle_deg(
     return np.where(ok, wrap_deg(np.rad2deg(th)), np.nan)
 
 
+def _finite_median(x: np.ndarray) -> float:
+    """Median of the finite values of ``x``; NaN (without NumPy's all-NaN warning) when none."""
+    x = np.asarray(x, float)
+    x = x[np.isfinite(x)]
+    return float(np.median(x)) if x.size else float("nan")
+
+
+def _cadence_phrase(cads_spm: np.ndarray) -> str:
+    """The strides' median cadence (steps/min) for a detail line, or "cadence unknown"."""
+    c = _finite_median(cads_spm)
+    return f"cadence {c:.0f} steps/min" if np.isfinite(c) else "cadence unknown"
+
+
 def _robust_sd(x: np.ndarray) -> float:
     x = x[np.isfinite(x)]
     if x.size < 2:
@@ -197,8 +210,8 @@ def standing_evidence(
     """Quiet-upright evidence (module docstring): the eq.-3 angle of the vertical while standing.
 
     Uses the samples that are quiet (``vertical.quiet``), upright (:func:`upright_mask` with the
-    knee-centre -> sensor vectors ``u_a``/``u_b``; skipped, and said so, when the geometry is
-    None) and inside ``select`` (a boolean mask, e.g. a static interval). Value: the median of
+    knee-centre -> sensor vectors ``u_a``/``u_b``; not applied, and said so, when they are None)
+    and inside ``select`` (a boolean mask, e.g. a static interval). Value: the median of
     :func:`vertical_angle_deg` over them; one-sigma: :data:`STANDING_SD_DEG` combined with their
     robust spread. Applicable with at least :data:`MIN_QUIET_UPRIGHT_S` of such samples.
     """
@@ -211,7 +224,7 @@ def standing_evidence(
         note = ""
     else:
         upright = sel.copy()
-        note = "; upright not checked (no joint geometry)"
+        note = "; the joint geometry's upright test not applied"
     use = quiet & upright & np.isfinite(theta_v)
     rate = vertical.rate_hz
     dur = float(use.sum()) / rate
@@ -330,7 +343,11 @@ def standing_datum(
         everywhere, axis_a, axis_b, None, None, rule="standing",
         select=_still(timeline, timeline.mask("quiet-standing", "standing")),
     )  # fmt: skip
-    return replace(e, uncertainty_deg=float(np.hypot(e.uncertainty_deg, RELAXED_STANDING_SD_DEG)))
+    return replace(
+        e,
+        uncertainty_deg=float(np.hypot(e.uncertainty_deg, RELAXED_STANDING_SD_DEG)),
+        detail=e.detail + "; upright by the motion classes' standing",
+    )
 
 
 def _stride_minima(theta_deg: np.ndarray, timeline: MotionTimeline, *labels: str):
@@ -346,7 +363,7 @@ def _stride_minima(theta_deg: np.ndarray, timeline: MotionTimeline, *labels: str
     for a, b in zip(pk[:-1], pk[1:], strict=True):  # loop over strides
         if mask[a : b + 1].all() and np.isfinite(th[a : b + 1]).any():
             mins.append(float(np.nanmin(th[a : b + 1])))
-            cads.append(float(np.nanmedian(cad[a : b + 1])))
+            cads.append(_finite_median(cad[a : b + 1]))  # a lone stride has no cadence
     return np.asarray(mins), np.asarray(cads)
 
 
@@ -365,7 +382,7 @@ def walking_datum(theta_deg: np.ndarray, timeline: MotionTimeline) -> DatumEvide
         np.sqrt(WALK_EXTENSION_SD_DEG**2 + EXTENSION_WAVEFORM_SD_DEG**2 + spread**2 / mins.size)
     )
     detail = (
-        f"{mins.size} walking strides (cadence {np.nanmedian(cads):.0f} steps/min): stride-minimum "
+        f"{mins.size} walking strides ({_cadence_phrase(cads)}): stride-minimum "
         f"angle {med:+.1f} deg (spread {spread:.1f}) taken as {WALK_EXTENSION_DEG:g} deg flexion"
     )
     return DatumEvidence(
@@ -389,7 +406,7 @@ def running_datum(theta_deg: np.ndarray, timeline: MotionTimeline) -> DatumEvide
         np.sqrt(RUN_EXTENSION_SD_DEG**2 + EXTENSION_WAVEFORM_SD_DEG**2 + spread**2 / off.size)
     )
     detail = (
-        f"{off.size} running strides (cadence {np.nanmedian(cads):.0f} steps/min): stride minima "
+        f"{off.size} running strides ({_cadence_phrase(cads)}): stride minima "
         f"taken as {np.median(prior):.1f} deg flexion (cadence table, literature + engineering)"
     )
     return DatumEvidence(rule, True, float(wrap_deg(med)), unc, off.size, detail)

@@ -55,7 +55,8 @@ classify_motion`, computed with the flexion sign; ``docs/motion.md``):
 
 Where no evidence applies the paper's datum is kept with a warning. Every decision that is
 not a quiet-upright stance or a walking recording of at least :data:`MIN_CONFIDENT_STRIDES`
-strides is flagged (``confident`` False, a warning line): never a silent guess.
+strides is flagged (``confident`` False, a warning line): never a silent guess. A quiet stance or
+a walk whose one-sigma exceeds :data:`MAX_CONFIDENT_UNCERTAINTY_DEG` (5 deg) is flagged too.
 """
 
 from __future__ import annotations
@@ -102,6 +103,9 @@ __all__ = [
 DATUMS = ("auto", "static", "paper")
 #: at least this many strides for a confident gait datum
 MIN_CONFIDENT_STRIDES = 3
+#: a datum is confident only when its one-sigma uncertainty is at most this (issue 23, step 3):
+#: a quiet stance that sways or a walk whose strides disagree is flagged, whatever its rule
+MAX_CONFIDENT_UNCERTAINTY_DEG = 5.0
 #: two decisive evidences disagreeing by more than this many combined sigmas are reported
 CONFLICT_SIGMAS = 2.0
 #: a recording that extends this far beyond its standing posture (2nd percentile) says the
@@ -229,7 +233,8 @@ def auto_datum(inputs: DatumInputs) -> DatumResult:
     of the same samples. The first
     applicable evidence decides; a quiet-upright / walking disagreement beyond
     :data:`CONFLICT_SIGMAS` is a warning; everything but a quiet-upright stance or a walk of
-    :data:`MIN_CONFIDENT_STRIDES` strides is flagged (``confident`` False, a warning line).
+    :data:`MIN_CONFIDENT_STRIDES` strides is flagged (``confident`` False, a warning line), and
+    so is one whose one-sigma exceeds :data:`MAX_CONFIDENT_UNCERTAINTY_DEG`.
     """
     theta_deg = inputs.theta_deg
     ev = _evidence(inputs)
@@ -257,6 +262,11 @@ def auto_datum(inputs: DatumInputs) -> DatumResult:
         warnings.append(
             f"absolute-angle datum uncertain (+-{chosen.uncertainty_deg:.0f} deg): decided by "
             f"{chosen.rule}: {chosen.detail}"
+        )
+    elif not chosen.uncertainty_deg <= MAX_CONFIDENT_UNCERTAINTY_DEG:
+        warnings.append(
+            f"absolute-angle datum uncertain (+-{chosen.uncertainty_deg:.1f} deg, more than "
+            f"{MAX_CONFIDENT_UNCERTAINTY_DEG:.0f}): decided by {chosen.rule}: {chosen.detail}"
         )
     if jumps is not None and chosen.rule in ("most-extended", "geometry"):
         warnings.append(f"{jumps.detail}: the datum rests on the fallback {chosen.rule}")

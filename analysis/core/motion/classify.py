@@ -51,8 +51,11 @@ from analysis.core.motion.features import (
     KNEE_AXIS_MAX_TILT_DEG,
     LABELS,
     POSTURE_LOWPASS_HZ,
+    REFINE_MIN_SEATED_S,
     REFINE_MIN_STANDING_S,
     REFINE_MIN_STRIDES,
+    SEATED_MAX_SHANK_DEG,
+    SEATED_MIN_DEG,
     SHANK_REST_MAX_DEG,
     SHANK_UPRIGHT_MAX_DEG,
     UPRIGHT_MAX_DEG,
@@ -71,6 +74,7 @@ from analysis.core.motion.features import (
     mean_vertical_axes,
     posture_passages,
     sagittal_pitch_deg,
+    seated_thigh_axis,
     segment_long_axes,
     stillness,
     swing_rate,
@@ -251,7 +255,7 @@ def _geometry_axes(inputs: MotionInputs, rest: np.ndarray):
     )
 
 
-def _long_axes(inputs: MotionInputs, gait, strides: int, standing, rate_hz: float, geom_axes):
+def _long_axes(inputs: MotionInputs, gait, strides: int, rest, rate_hz: float, geom_axes):
     """The long axes used and a note: the mean vertical over gait (at least
     :data:`REFINE_MIN_STRIDES` strides: mean inclinations ~10 deg, Perry & Burnfield 2010;
     found without the geometry), else over quiet upright standing (at least
@@ -268,6 +272,7 @@ def _long_axes(inputs: MotionInputs, gait, strides: int, standing, rate_hz: floa
         ga, gb = mean_vertical_axes(inputs, gait)
         if ga is not None and gb is not None:
             return ga, gb, f"long axes: mean vertical over {strides} gait strides"
+    standing, seated = rest
     sec = float(np.count_nonzero(standing)) / rate_hz
     if sec >= REFINE_MIN_STANDING_S:
         sa, sb = mean_vertical_axes(inputs, standing)
@@ -275,6 +280,13 @@ def _long_axes(inputs: MotionInputs, gait, strides: int, standing, rate_hz: floa
             return sa, sb, f"long axes: mean vertical over {sec:.1f} s of quiet standing"
     if la is None or lb is None:
         return la, lb, "no long axis (no joint geometry, too little gait): postures unknown"
+    sec = float(np.count_nonzero(seated)) / rate_hz
+    ta = seated_thigh_axis(inputs, seated, la) if sec >= REFINE_MIN_SEATED_S else None
+    if ta is not None:
+        note = (
+            f"thigh long axis: horizontal over {sec:.1f} s of slow sitting; shank's: joint geometry"
+        )
+        return ta, lb, note + ("; " + shank_note if shank_note else "")
     note = "long axes: joint geometry (knee centre -> sensor vectors)"
     return la, lb, note + ("; " + shank_note if shank_note else "")
 
@@ -311,7 +323,8 @@ def _features(inputs: MotionInputs, rate_hz: float) -> _Features:
     gait = gait_codes > 0
     standing = (thigh <= UPRIGHT_MAX_DEG) & (shank <= SHANK_UPRIGHT_MAX_DEG) & quiet & ~gait
     standing = _min_runs(standing, win_samples(MIN_QUIET_UPRIGHT_S, rate_hz))
-    la, lb, note = _long_axes(inputs, gait, strides, standing, rate_hz, geom_axes)
+    seated = (thigh >= SEATED_MIN_DEG) & (shank <= SEATED_MAX_SHANK_DEG) & slow & ~gait
+    la, lb, note = _long_axes(inputs, gait, strides, (standing, seated), rate_hz, geom_axes)
     thigh, shank = incl(inputs.up_a, la), incl(inputs.up_b, lb)
     pitch = sagittal_pitch_deg(inputs.up_a, inputs.axis_a, la)
     posture, passages = posture_passages(thigh, knee, gait, rate_hz, turning, pitch, shank)

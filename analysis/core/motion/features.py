@@ -167,6 +167,9 @@ RUN_MIN_CADENCE_SPM = 145.0
 REFINE_MIN_STRIDES = 4
 #: quiet upright standing (s) needed to re-estimate the long axes from its mean vertical
 REFINE_MIN_STANDING_S = 1.0
+#: slow seated samples (s, in all) needed to re-estimate the thigh's long axis as the
+#: horizontal perpendicular to the knee axis (:func:`seated_thigh_axis`)
+REFINE_MIN_SEATED_S = 0.5
 #: the knee's flexion axis is mediolateral, horizontal in standing, sitting and gait (within
 #: the thigh's ~10 deg of ab-/adduction); a median tilt above this (deg) says the axis or the
 #: vertical is wrong (a side-lying subject, a wrong frame), and the postures are left unknown
@@ -408,6 +411,27 @@ def mean_vertical_axes(inputs: MotionInputs, select: np.ndarray):
         v = m - (m @ a) * a
         out.append(v / np.linalg.norm(v) if np.linalg.norm(v) > 0.3 else None)
     return out[0], out[1]
+
+
+def seated_thigh_axis(
+    inputs: MotionInputs, select: np.ndarray, toward: np.ndarray | None
+) -> np.ndarray | None:
+    """The thigh's upward long axis (thigh sensor frame) from seated rest: on a chair the thigh
+    is horizontal (seated thigh inclination ~90 deg, Schenkman et al. 1990; 86-88 deg on the
+    real sit-to-stand trials of docs/motion.md) and its long axis perpendicular to the knee
+    axis, so it is the unit ``axis_a x v`` with ``v`` the mean vertical of the ``select``
+    samples, signed to point within 90 deg of ``toward`` (the joint geometry's thigh axis,
+    whose placement bias is at most ~30 deg). A seat that tilts the thigh by ``e`` deg tilts
+    this axis by ``e``. None without ``toward`` or when the vertical lies along the knee axis."""
+    if toward is None or not np.any(select):
+        return None
+    a = unit(inputs.axis_a)
+    m = np.nanmean(np.asarray(inputs.up_a, float)[select], axis=0)
+    v = m - (m @ a) * a
+    if not np.linalg.norm(v) > 0.3:
+        return None
+    out = np.cross(a, v / np.linalg.norm(v))
+    return out if out @ toward >= 0 else -out
 
 
 def sagittal_pitch_deg(up: np.ndarray, axis: np.ndarray, long_axis: np.ndarray | None):

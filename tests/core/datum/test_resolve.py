@@ -10,7 +10,7 @@ flexion, so every expectation below is independent of the PCA.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pytest
@@ -129,6 +129,25 @@ def test_auto_zeroes_quiet_upright_standing():
     gait_ev = next(e for e in d.evidence if e.rule == "gait-extension:walking")
     # gait alone would have put this person's 6-deg stride minimum at 2.5 deg
     assert gait_ev.applicable and gait_ev.value_deg - d.value_deg == pytest.approx(3.5, abs=0.1)
+
+
+@pytest.mark.parametrize("sigma_deg, confident", [(5.0, True), (5.5, False)])
+def test_a_strong_rule_is_confident_only_within_5_deg(monkeypatch, sigma_deg, confident):
+    t, hip, knee = _standing_then_gait()
+    leg = Leg(hip, knee, seed=4)
+    evidence = D._evidence
+
+    def wider(inputs):  # the same evidence, the quiet stance's one-sigma set to sigma_deg
+        return [
+            replace(e, uncertainty_deg=sigma_deg) if e.rule == "quiet-upright" else e
+            for e in evidence(inputs)
+        ]
+
+    monkeypatch.setattr(D, "_evidence", wider)
+    d = leg.auto()
+    assert d.rule == "quiet-upright" and d.uncertainty_deg == sigma_deg
+    assert d.confident is confident, d.warnings
+    assert any("more than 5" in w for w in d.warnings) is not confident
 
 
 def test_auto_from_walking_strides():

@@ -17,7 +17,9 @@ from functools import cache
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
+from analysis.cohort.motions import SEAT_HIP_DEG, STAND_HIP_DEG
 from analysis.core.kinematics.filtering import filter_markers
 from analysis.core.kinematics.segments import PairedSegments
 from analysis.core.motion import classify as M
@@ -149,6 +151,33 @@ def test_without_geometry_postures_come_from_gait_or_stay_unknown():
     _, inputs, rate, _ = _run("sts-normal", "markers")
     tl = M.classify_motion(replace(inputs, u_a=None, u_b=None), rate)
     assert set(_sequence(tl)) == set() and "postures unknown" in tl.notes[0]
+
+
+@pytest.mark.parametrize("path", PATHS)
+def test_a_seated_thigh_gives_its_long_axis_when_standing_and_gait_do_not(monkeypatch, path):
+    # a real repeated sit-to-stand stands for 0.2-0.6 s at a time: no quiet standing of 1 s
+    # and no stride re-estimates the long axes; the synthetic one stands 3 s, so that rule
+    # is switched off here, and the thigh's joint geometry is tilted 25 deg about the knee
+    # axis (an anterior sensor offset) so that the geometry alone is visibly biased
+    h, inputs, rate, ref = _run("sts-normal", path)
+    monkeypatch.setattr(M, "REFINE_MIN_STANDING_S", np.inf)
+    tilt = Rotation.from_rotvec(np.deg2rad(25.0) * M.unit(inputs.axis_a))
+    biased = replace(inputs, u_a=tilt.apply(inputs.u_a))
+    tl = M.classify_motion(biased, rate)
+    assert tl.notes[0].startswith("thigh long axis: horizontal over"), tl.notes[0]
+    assert _sequence(tl) == _sequence(ref)
+    t = h["time_s"]
+    truth = {"sitting": SEAT_HIP_DEG, "quiet-standing": STAND_HIP_DEG}  # the script's thigh pitch
+    for a, b, lab in h["windows"]:
+        m = (t >= a + EDGE_S) & (t < b - EDGE_S)
+        if lab in truth:  # within the seat's 2-deg tilt from horizontal, and a little noise
+            assert abs(np.median(tl.thigh_inclination_deg[m]) - truth[lab]) < 3.0, (lab, a)
+    # without the seated rule the geometry alone is off by about the tilt
+    monkeypatch.setattr(M, "REFINE_MIN_SEATED_S", np.inf)
+    geo = M.classify_motion(biased, rate)
+    assert geo.notes[0].startswith("long axes: joint geometry"), geo.notes[0]
+    seated = (t >= EDGE_S) & (t < 3.0 - EDGE_S)
+    assert abs(np.median(geo.thigh_inclination_deg[seated]) - SEAT_HIP_DEG) > 15.0
 
 
 def test_without_specific_force_no_jump_is_claimed():
