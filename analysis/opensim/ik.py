@@ -23,8 +23,10 @@ coordinates and no kinematic constraints. ``params/opensim.yaml`` sets ``accurac
 OpenSim's default 1e-5 (the function's default): at 1e-5 the solver stops where the last digits
 of the arithmetic steer it, and another BLAS kernel (``OPENBLAS_CORETYPE=Sandybridge`` against
 the machine's Haswell) moved joint angles by up to 0.17 degrees and the knee by 0.05 (subject
-Y4, trial 12); at 1e-9 by 1.7e-5 and 2e-6 degrees, below every published digit (README,
-*Checking the published outputs*). 1e-4 would move the knee by up to 0.35 degrees (1e-3:
+Y4, trial 12); at 1e-9 by 1.7e-5 and 2e-6 degrees (up to 6e-5 over the cohort), which
+still moved last printed digits, so OpenSim now runs one kernel on every x86-64 CPU
+(:data:`analysis.opensim.runtime.OPENSIM_BLAS_CORETYPE`; README, *Checking the published
+outputs*). 1e-4 would move the knee by up to 0.35 degrees (1e-3:
 3.3 degrees). Locking the contralateral leg was ~7x *slower* in OpenSim 4.6. About 1.7-2.5 ms CPU
 per frame for the solve, plus ~1.5 s per process of imports and model loading, so one process
 runs all of a subject's trials.

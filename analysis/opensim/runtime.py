@@ -6,12 +6,24 @@ work without OpenSim. OpenSim's own logging goes to a file, never to the console
 :func:`opensim_log` points ``opensim.Logger`` at a file sink and redirects the process's
 stdout/stderr file descriptors around OpenSim calls (the console sink of OpenSim 4.6 cannot
 be removed from Python).
+
+**One BLAS kernel on every x86-64 CPU.** OpenSim's wheel carries its own OpenBLAS, which picks
+its kernel for the CPU it finds (Haswell's FMA kernels here, others elsewhere). The IK solve
+rounds differently with each: forcing ``OPENBLAS_CORETYPE=Sandybridge`` on this machine moved
+the cohort's IK coordinates by up to 6e-5 degrees at the solver accuracy 1e-9, which changed
+last printed digits of 12 published files. :func:`import_opensim` therefore loads OpenSim with
+``OPENBLAS_CORETYPE`` set to :data:`OPENSIM_BLAS_CORETYPE` (``Prescott``, SSE3 without FMA:
+every x86-64 CPU runs it, and the same instructions round the same way on each) and restores
+the variable afterwards, so the rest of the process and its children keep theirs. Three trials
+of subject Y4 took 9.7 s CPU with it and 9.5 s with the Haswell kernel. Other architectures
+(ARM) keep OpenBLAS's own choice.
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
+import platform
 import sys
 from pathlib import Path
 
@@ -19,7 +31,17 @@ from analysis.errors import InputError
 from analysis.layout import PARAMS_DIR
 from analysis.params import load_params_file
 
-__all__ = ["DEFAULT_PARAMS_PATH", "DEFAULT_LOG", "import_opensim", "load_params", "opensim_log"]
+__all__ = [
+    "DEFAULT_PARAMS_PATH",
+    "DEFAULT_LOG",
+    "OPENSIM_BLAS_CORETYPE",
+    "import_opensim",
+    "load_params",
+    "opensim_log",
+]
+
+#: the OpenBLAS kernel OpenSim runs with on x86-64 (module docstring)
+OPENSIM_BLAS_CORETYPE = "Prescott"
 
 DEFAULT_PARAMS_PATH = PARAMS_DIR / "opensim.yaml"
 
@@ -33,14 +55,24 @@ def import_opensim():
 
     OpenSim opens a default file sink ``opensim.log`` in the current directory at its first
     log message; it is removed here so that logging goes only where :func:`opensim_log` says.
+    On x86-64, OpenSim's OpenBLAS is loaded with the kernel :data:`OPENSIM_BLAS_CORETYPE`.
     """
 
+    pin = "opensim" not in sys.modules and platform.machine().lower() in ("x86_64", "amd64")
+    saved = os.environ.get("OPENBLAS_CORETYPE")
+    if pin:  # read once, when OpenSim's OpenBLAS is loaded (module docstring)
+        os.environ["OPENBLAS_CORETYPE"] = OPENSIM_BLAS_CORETYPE
     try:
         import opensim as osim
     except ImportError:
         raise InputError(
             "opensim", "the opensim package is not installed (pip install opensim)"
         ) from None
+    finally:
+        if pin and saved is None:
+            os.environ.pop("OPENBLAS_CORETYPE", None)
+        elif pin:
+            os.environ["OPENBLAS_CORETYPE"] = saved
     osim.Logger.removeFileSink()
     return osim
 
