@@ -141,7 +141,7 @@ def study_from_bids(
     {"subjects", "trials", "manifest"}. One-line InputError for what the dataset lacks."""
     from bids import BIDSLayout, BIDSLayoutIndexer
 
-    root, out = Path(root).resolve(), Path(out)
+    root, out = Path(root).resolve(), Path(out).absolute()  # the manifest is relative to it
     if not (root / "dataset_description.json").is_file():
         raise InputError(root, "not a BIDS dataset (no dataset_description.json)")
     indexer = BIDSLayoutIndexer(ignore=[_IGNORE], index_metadata=False)

@@ -38,7 +38,7 @@ from analysis.io.bids_study import main as bids_study_main
 from analysis.io.bids_study import study_from_bids
 from analysis.io.c3d import read_c3d
 from analysis.io.imu import detect_imu_format, read_imu
-from analysis.io.manifest import read_manifest
+from analysis.io.manifest import read_manifest, resolve_path
 from analysis.io.markers import ReadWarning, read_markers
 from analysis.io.opal import read_opal
 from analysis.params import load_subject_params
@@ -318,6 +318,19 @@ def test_a_bids_study_lists_the_sessions_recordings(noraxon, tmp_path):
         "leftThigh",
     )
     assert p["thigh_triad"] == ["LTH1", "LTH2", "LTH3"]
+
+
+def test_a_bids_study_given_by_relative_paths_finds_its_files(noraxon, tmp_path, monkeypatch):
+    # make all STUDY=build/bids/cohort: the Makefile passes the dataset and the study folder
+    # relative to the working directory; every manifest row must resolve to an existing file
+    shutil.copytree(noraxon[0], tmp_path / "ds")
+    (tmp_path / "ds" / "participants.tsv").write_text("participant_id\tage\tside\nsub-01\t30\tL\n")
+    monkeypatch.chdir(tmp_path)
+    study_from_bids(Path("ds"), Path("ds/derivatives/knee-pca"), static_task=None,
+                    thigh="leftThigh", shank="leftShank")  # fmt: skip
+    man = read_manifest(tmp_path / "ds" / "derivatives" / "knee-pca" / "data-manifest.csv")
+    missing = [p for p in man["path"] if not resolve_path(man, p).is_file()]
+    assert not missing and "subjects" in set(man["kind"])
 
 
 def test_a_bids_study_ingests_as_the_native_files(trial, tmp_path):
