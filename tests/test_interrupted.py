@@ -98,13 +98,18 @@ def test_killed_stage_leaves_no_finished_looking_output_and_rerun_completes(tmp_
             os.killpg(p.pid, signal.SIGKILL)
             p.wait()
     assert p.returncode != 0
+    said = p.stderr.read()
     for name in OUTPUTS[:2]:  # written after the hold point: never under the final name
         assert not (out / name).exists(), f"an interrupted run left {name} under its final name"
     for name in OUTPUTS[2:]:  # written by the notebook: absent, or complete and the reference's
         if (out / name).exists():
             assert (out / name).read_bytes() == expected[name], f"{name}: a partial output"
     assert not _leftovers(out), "a temporary file was left behind"
-    assert not held(hold), "the hold marker outlived its process"
+    left = held(hold)
+    assert not left, (
+        f"the hold marker outlived its process: {left}, runner running: "
+        f"{[_running(pid) for pid in left.values()]}; make said: {said}"
+    )
 
     p = _make(out, build)
     assert p.wait(timeout=900) == 0, p.stderr.read()

@@ -127,3 +127,52 @@ def test_kernel_environment_restores_the_caller_environment(monkeypatch):
     with kernel_environment(MPLBACKEND=INLINE_BACKEND, SOME_UNSET_VARIABLE="1"):
         assert os.environ["MPLBACKEND"] == INLINE_BACKEND
     assert os.environ["MPLBACKEND"] == "Agg" and "SOME_UNSET_VARIABLE" not in os.environ
+
+
+# A stand-in for the runner at its hold point: make signals the recipe's process group, then
+# forwards SIGTERM to its child, so the runner can get a second SIGTERM while its first one's
+# clean-up runs. The child sends itself that second SIGTERM inside the clean-up (before the
+# marker's removal) and gives the handler time to run: deterministic, whatever the speed.
+SECOND_SIGTERM = """
+import os, signal, sys, time
+from pathlib import Path
+from analysis import notebook
+from analysis.hold import hold_point
+
+unlink = Path.unlink
+def unlink_after_a_second_sigterm(self, *args, **kwargs):
+    os.kill(os.getpid(), signal.SIGTERM)
+    time.sleep(0.3)
+    return unlink(self, *args, **kwargs)
+Path.unlink = unlink_after_a_second_sigterm
+signal.signal(signal.SIGTERM, notebook._terminated)
+try:
+    hold_point("notebook", "probe")
+finally:
+    print("cleaned up", flush=True)
+"""
+
+
+def test_a_second_sigterm_during_the_clean_up_does_not_cut_it_short(tmp_path):
+    from analysis.hold import HOLD_ENV, held, wait_held
+
+    hold = tmp_path / "hold"
+    env = dict(os.environ, **{HOLD_ENV: str(hold)})
+    p = subprocess.Popen(
+        [sys.executable, "-c", SECOND_SIGTERM],
+        cwd=ROOT,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        wait_held(hold, lambda h: h or p.poll() is not None, "the probe's hold point")
+        p.terminate()
+        out, err = p.communicate(timeout=60)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert p.returncode == 128 + 15, err  # SystemExit(143) from the first SIGTERM
+    assert out == "cleaned up\n", err
+    assert held(hold) == {}, "the hold marker outlived its process"
