@@ -65,10 +65,12 @@ BENCH_ARGS ?=
 FACTORIAL_DESIGN ?= default
 #: DASK_SCHEDULER an existing Dask scheduler for make factorial (tcp://host:8786); empty: a LocalCluster of JOBS workers
 DASK_SCHEDULER ?=
+#: BLAS_CORETYPE the OpenBLAS kernel of every job on x86-64 (README, Checking the published outputs); empty: the CPU's own
+BLAS_CORETYPE ?= $(if $(filter x86_64 amd64,$(shell uname -m)),Prescott)
 PY        := $(VENV)/bin/python
 HELP_VARS := STUDY BIDS_TASK BIDS_STATIC_TASK MANIFEST PARAMS BUILD FIGURES TABLES RENDERED SUBJECT TRIALS TRUTH JOBS V \
              FIG2_SUBJECT FIG2_TRIAL FIG4_SUBJECT FIG4_TRIAL FIG5_SUBJECTS PYTHON VENV COHORT_ARGS BENCH_ARGS \
-             FACTORIAL_DESIGN DASK_SCHEDULER
+             FACTORIAL_DESIGN DASK_SCHEDULER BLAS_CORETYPE
 # Quiet by default: every job prints one line when it finishes (analysis/progress.py).
 ifeq ($(V),)
 .SILENT:
@@ -84,11 +86,17 @@ KERNEL     := $(VENV)/share/jupyter/kernels/python3/kernel.json
 
 export PYTHONHASHSEED := 0
 # one BLAS/OpenMP thread per process, in every rule (also OpenSim's own OpenBLAS, and MKL
-# where numpy uses it): deterministic reductions, and make runs jobs in parallel. The published
-# bytes do not depend on the BLAS kernel either (README, Checking the published outputs).
+# where numpy uses it): deterministic reductions, and make runs jobs in parallel. One OpenBLAS
+# kernel too, whatever the CPU or the caller's environment: NumPy's BLAS composes matplotlib's
+# transforms, and the CPU's FMA kernel moved an antialiased edge of figures/methods.png (README,
+# Checking the published outputs). Prescott is the kernel analysis/opensim/runtime.py gives
+# OpenSim's own OpenBLAS (OPENSIM_BLAS_CORETYPE; tests/test_make.py checks they agree).
 export OPENBLAS_NUM_THREADS := 1
 export OMP_NUM_THREADS := 1
 export MKL_NUM_THREADS := 1
+ifneq ($(BLAS_CORETYPE),)
+export OPENBLAS_CORETYPE := $(BLAS_CORETYPE)
+endif
 export MPLBACKEND := Agg
 export SOURCE_DATE_EPOCH := 0
 export JUPYTER_PATH := $(abspath $(VENV))/share/jupyter
