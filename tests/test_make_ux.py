@@ -52,7 +52,6 @@ def test_a_wrong_python_is_one_sentence_before_any_venv(tmp_path):
     assert "PYTHON=python3.11" in errors[0]
 
 
-
 def _exported_coretype(*args: str, env: dict[str, str] = ENV) -> str | None:
     """``OPENBLAS_CORETYPE`` in make's database (``make -p -q help``: nothing is built), or None."""
     r = subprocess.run(
@@ -76,10 +75,16 @@ def test_every_job_gets_the_kernel_opensim_is_pinned_to_whatever_the_caller_set(
     from analysis.opensim.runtime import OPENSIM_BLAS_CORETYPE
 
     if platform.machine().lower() not in ("x86_64", "amd64"):
-        assert _exported_coretype(env={k: v for k, v in ENV.items() if k != "OPENBLAS_CORETYPE"}) is None
+        assert (
+            _exported_coretype(env={k: v for k, v in ENV.items() if k != "OPENBLAS_CORETYPE"})
+            is None
+        )
         return
     assert _exported_coretype() == OPENSIM_BLAS_CORETYPE
     assert _exported_coretype(env={**ENV, "OPENBLAS_CORETYPE": "Haswell"}) == OPENSIM_BLAS_CORETYPE
     assert _exported_coretype("BLAS_CORETYPE=Sandybridge") == "Sandybridge"
     # empty: the caller's own kernel (or the CPU's), as make found it in the environment
-    assert _exported_coretype("BLAS_CORETYPE=", env={**ENV, "OPENBLAS_CORETYPE": "Haswell"}) == "Haswell"
+    assert (
+        _exported_coretype("BLAS_CORETYPE=", env={**ENV, "OPENBLAS_CORETYPE": "Haswell"})
+        == "Haswell"
+    )
