@@ -32,6 +32,8 @@ from analysis.errors import AxisError
 
 __all__ = [
     "ACC_GEOMETRY_LOWPASS_HZ",
+    "ACC_GEOMETRY_MAX_SAMPLES",
+    "fit_rows",
     "SegmentGeometry",
     "geometry_from_poses",
     "geometry_from_accelerometers",
@@ -40,6 +42,11 @@ __all__ = [
 
 #: low-pass (Hz) of the accelerometer joint-position inputs (:func:`geometry_from_accelerometers`)
 ACC_GEOMETRY_LOWPASS_HZ = 6.0
+#: the accelerometer joint-position fit of a longer recording uses this many samples, evenly
+#: spread over it (:func:`fit_rows`): six constant unknowns, which a few thousand samples of
+#: motion determine; the filter and the gyroscope's derivative still see every sample (a 1-h
+#: recording: 460,800 sample pairs, whose per-sample 3 x 3 products took 0.7 s; issue 26)
+ACC_GEOMETRY_MAX_SAMPLES = 32_768
 
 
 # --------------------------------------------------------------------------------------------
@@ -153,6 +160,21 @@ def geometry_from_poses(
     return SegmentGeometry(-c_a, -c_b, "marker-functional-centre", res, n, centre_path=path)
 
 
+def fit_rows(n: int, max_samples: int = ACC_GEOMETRY_MAX_SAMPLES) -> np.ndarray | None:
+    """Sample indices of a least-squares fit over an ``n``-sample recording: ``max_samples``
+    indices evenly spread from the first sample to the last (increasing, distinct), or None
+    when ``n`` is at most ``max_samples`` (every sample is fitted).
+
+    >>> fit_rows(10, 4)
+    array([0, 3, 6, 9])
+    >>> fit_rows(4, 4) is None
+    True
+    """
+    if n <= max_samples:
+        return None
+    return np.linspace(0, n - 1, max_samples).round().astype(np.int64)
+
+
 def geometry_from_accelerometers(
     segments,
     *,
@@ -176,6 +198,10 @@ def geometry_from_accelerometers(
     measured IMUs this cut the error of the straight-leg angle from SD 7.5 / max 29 deg to
     SD 5.7 / max 21 deg (docs/sign-rule.md).
 
+    A recording longer than :data:`ACC_GEOMETRY_MAX_SAMPLES` is filtered and differentiated
+    whole, then fitted on the evenly spread samples of :func:`fit_rows` (``n_used`` counts
+    them); a shorter one on every sample, as before.
+
     Parameters
     ----------
     segments : an :class:`analysis.core.kinematics.segments.PairedSegments` (the record that
@@ -196,14 +222,18 @@ def geometry_from_accelerometers(
         gyro_a_rad_s, gyro_b_rad_s, acc_a_m_s2, acc_b_m_s2 = (
             lowpass_runs(x, sos) for x in (gyro_a_rad_s, gyro_b_rad_s, acc_a_m_s2, acc_b_m_s2)
         )
+    rows = fit_rows(np.shape(gyro_a_rad_s)[0], ACC_GEOMETRY_MAX_SAMPLES)
+    pick = slice(None) if rows is None else rows
     mats = []
     for g in (gyro_a_rad_s, gyro_b_rad_s):
         g = np.asarray(g, dtype=float)
-        wd = np.gradient(g, dt, axis=0)
-        sw = skew(g)
+        wd = np.gradient(g, dt, axis=0)[pick]
+        sw = skew(g[pick])
         mats.append(skew(wd) + sw @ sw)
-    d_g_a = np.asarray(d_g_a, dtype=float)
-    d_g_b = np.asarray(d_g_b, dtype=float)
+    d_g_a = np.asarray(d_g_a, dtype=float)[pick]
+    d_g_b = np.asarray(d_g_b, dtype=float)[pick]
+    acc_a_m_s2 = np.asarray(acc_a_m_s2, dtype=float)[pick]
+    acc_b_m_s2 = np.asarray(acc_b_m_s2, dtype=float)[pick]
     m1 = np.matmul(d_g_a, mats[0])
     m2 = np.matmul(d_g_b, mats[1])
     rhs = mv(d_g_b, acc_b_m_s2) - mv(d_g_a, acc_a_m_s2)

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from analysis.core.axis.pca import pca_axes, segment_frame
+from analysis.core.kinematics import geometry
 from analysis.core.kinematics.geometry import (
     SegmentGeometry,
     geometry_from_accelerometers,
@@ -89,3 +90,40 @@ def test_straight_leg_angle_of_known_vectors():
     # a vector along the axis has no straight-leg angle
     bad = SegmentGeometry(np.array([0.0, 0.0, 0.2]), np.array([0.0, -0.15, 0.0]), "t", 0.0, 1)
     assert np.isnan(straight_leg_angle(bad, eye, eye))
+
+
+def test_a_long_recording_is_fitted_on_evenly_spread_samples(monkeypatch):
+    """Above ACC_GEOMETRY_MAX_SAMPLES the fit takes fit_rows' samples (the filter and dw/dt
+    still every sample): the same knee centre within a few millimetres and the same
+    straight-leg angle within a degree as the fit on every sample; at or below it, every
+    sample, bit for bit as before."""
+    h = _vibrate(make_leg("tug", "anterior-both", seed=2, rate_hz=128.0), 128.0)
+    seg = PairedSegments(
+        h["d_g_a"],
+        h["d_g_b"],
+        h["gyro_a"],
+        h["gyro_b"],
+        rate_hz=128.0,
+        acc_thigh_m_s2=h["acc_a"],
+        acc_shank_m_s2=h["acc_b"],
+    )
+    n = h["gyro_a"].shape[0]
+    whole = geometry_from_accelerometers(seg)
+    assert whole.n_used == n
+    monkeypatch.setattr(geometry, "ACC_GEOMETRY_MAX_SAMPLES", n)
+    same = geometry_from_accelerometers(seg)
+    assert np.array_equal(same.u_a, whole.u_a) and np.array_equal(same.u_b, whole.u_b)
+    monkeypatch.setattr(geometry, "ACC_GEOMETRY_MAX_SAMPLES", n // 4)
+    part = geometry_from_accelerometers(seg)
+    assert part.n_used == n // 4
+    assert not np.array_equal(part.u_a, whole.u_a)  # the subsample was fitted
+    assert np.linalg.norm(part.u_a - whole.u_a) < 0.005
+    assert np.linalg.norm(part.u_b - whole.u_b) < 0.005
+    assert abs(_theta0_error(h, part) - _theta0_error(h, whole)) < 1.0
+
+
+def test_fit_rows_spans_the_recording():
+    rows = geometry.fit_rows(1_000_003, 32_768)
+    assert rows.shape == (32_768,) and rows[0] == 0 and rows[-1] == 1_000_002
+    assert np.all(np.diff(rows) > 0)
+    assert geometry.fit_rows(32_768, 32_768) is None
