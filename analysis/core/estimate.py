@@ -180,10 +180,10 @@ def pair_imu_clocks(
         raise InputError(
             where, f"too few samples common to the two sensors: {int(keep.sum())} < {MIN_SAMPLES}"
         )
-    a = thigh.take(keep)
+    a = thigh.take(_as_slice(np.flatnonzero(keep)))
     src = nearest[keep]
     if exact[keep].all():
-        return 1.0 / period, a, shank.take(src)
+        return 1.0 / period, a, shank.take(_as_slice(src))
     # interpolate the shank onto the thigh's times; exactly matching samples keep their values
     ex = exact[keep]
     t = a.time_s
@@ -203,6 +203,15 @@ def pair_imu_clocks(
         resample(shank.mag_ut),
     )
     return 1.0 / period, a, b
+
+
+def _as_slice(index: np.ndarray) -> slice | np.ndarray:
+    """Increasing sample indices as the slice they are when consecutive (``take`` then gives
+    views of the arrays, not copies: two sensors on one clock, the usual case, pair without
+    copying a sample; issue 26), else the indices themselves."""
+    if index.size and index[-1] - index[0] + 1 == index.size and np.all(np.diff(index) == 1):
+        return slice(int(index[0]), int(index[-1]) + 1)
+    return index
 
 
 def span_index(time_s: np.ndarray, span_s: tuple[float, float] | None) -> slice:
