@@ -90,7 +90,7 @@ export PYTHONHASHSEED := 0
 # kernel too, whatever the CPU or the caller's environment: NumPy's BLAS composes matplotlib's
 # transforms, and the CPU's FMA kernel moved an antialiased edge of figures/methods.png (README,
 # Checking the published outputs). Prescott is the kernel analysis/opensim/runtime.py gives
-# OpenSim's own OpenBLAS (OPENSIM_BLAS_CORETYPE; tests/test_make.py checks they agree).
+# OpenSim's own OpenBLAS (OPENSIM_BLAS_CORETYPE; tests/test_make_ux.py checks they agree).
 export OPENBLAS_NUM_THREADS := 1
 export OMP_NUM_THREADS := 1
 export MKL_NUM_THREADS := 1
