@@ -72,9 +72,9 @@ def test_every_job_gets_the_kernel_opensim_is_pinned_to_whatever_the_caller_set(
     published outputs): the CPU's own FMA kernel moved an edge of figures/methods.png."""
     import platform
 
-    from analysis.opensim.runtime import OPENSIM_BLAS_CORETYPE
+    from analysis.opensim.runtime import BLAS_PINNED_MACHINES, OPENSIM_BLAS_CORETYPE
 
-    if platform.machine().lower() not in ("x86_64", "amd64"):
+    if platform.machine().lower() not in BLAS_PINNED_MACHINES:
         assert (
             _exported_coretype(env={k: v for k, v in ENV.items() if k != "OPENBLAS_CORETYPE"})
             is None

@@ -35,6 +35,7 @@ __all__ = [
     "DEFAULT_PARAMS_PATH",
     "DEFAULT_LOG",
     "OPENSIM_BLAS_CORETYPE",
+    "BLAS_PINNED_MACHINES",
     "import_opensim",
     "load_params",
     "opensim_log",
@@ -42,6 +43,9 @@ __all__ = [
 
 #: the OpenBLAS kernel OpenSim runs with on x86-64 (module docstring)
 OPENSIM_BLAS_CORETYPE = "Prescott"
+#: ``platform.machine()`` (lower case) of the CPUs it is pinned on: x86-64 (the Makefile's
+#: ``BLAS_CORETYPE`` default tests ``uname -m`` against the same names)
+BLAS_PINNED_MACHINES = ("x86_64", "amd64")
 
 DEFAULT_PARAMS_PATH = PARAMS_DIR / "opensim.yaml"
 
@@ -58,7 +62,7 @@ def import_opensim():
     On x86-64, OpenSim's OpenBLAS is loaded with the kernel :data:`OPENSIM_BLAS_CORETYPE`.
     """
 
-    pin = "opensim" not in sys.modules and platform.machine().lower() in ("x86_64", "amd64")
+    pin = "opensim" not in sys.modules and platform.machine().lower() in BLAS_PINNED_MACHINES
     saved = os.environ.get("OPENBLAS_CORETYPE")
     if pin:  # read once, when OpenSim's OpenBLAS is loaded (module docstring)
         os.environ["OPENBLAS_CORETYPE"] = OPENSIM_BLAS_CORETYPE

@@ -11,7 +11,7 @@ import sys
 import pytest
 
 from analysis.layout import ROOT
-from analysis.opensim.runtime import OPENSIM_BLAS_CORETYPE
+from analysis.opensim.runtime import BLAS_PINNED_MACHINES, OPENSIM_BLAS_CORETYPE
 
 pytest.importorskip("opensim")
 
@@ -28,7 +28,7 @@ print(blas.openblas_get_corename().decode(), os.environ.get("OPENBLAS_CORETYPE",
 
 
 @pytest.mark.skipif(
-    platform.machine().lower() not in ("x86_64", "amd64"), reason="the pin is for x86-64 only"
+    platform.machine().lower() not in BLAS_PINNED_MACHINES, reason="the pin is for x86-64 only"
 )
 @pytest.mark.parametrize("asked", [None, "Sandybridge", "Haswell"])
 def test_opensim_runs_the_pinned_blas_kernel_and_the_environment_is_restored(asked):
