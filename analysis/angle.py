@@ -28,6 +28,7 @@ import hashlib
 import json
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -39,14 +40,6 @@ from analysis.core.kinematics.filtering import PAPER_LOWPASS_HZ
 from analysis.core.options import MethodOptions, StaticRecording, field_name
 from analysis.core.sensors.imu import ImuSeries
 from analysis.errors import InputError
-from analysis.ingest.trial import ingest_markers
-from analysis.io.bids import (
-    MotionRecording,
-    motion_imu,
-    motion_markers,
-    read_motion,
-    write_knee_derivative,
-)
 from analysis.io.imu import (
     ImuRecording,
     detect_imu_format,
@@ -56,9 +49,15 @@ from analysis.io.imu import (
     require_signals,
 )
 from analysis.io.knee_table import PARQUET_SUFFIXES, write_knee_csv, write_knee_parquet
-from analysis.io.markers import MarkerData, read_markers
-from analysis.io.mot import write_knee_mot
 from analysis.io.opal import open_opal_pieces
+
+if TYPE_CHECKING:
+    from analysis.io.bids import MotionRecording
+    from analysis.io.markers import MarkerData
+
+# The marker, BIDS and .mot modules (and pandas and ezc3d behind them) are imported by the
+# functions that use them, not here: the command on an IMU file does not pay for them at
+# start-up (README Speed).
 
 __all__ = [
     "prepared_triads",
@@ -96,6 +95,8 @@ def prepared_triads(
     """The two triads' (N, 3) trajectories after the ingest's preparation (short gaps filled,
     zero-phase low-pass, :func:`analysis.ingest.trial.ingest_markers`; ``lowpass_hz=0`` skips
     both); InputError naming ``source:label`` for a missing marker."""
+    from analysis.ingest.trial import ingest_markers
+
     pts = md.points_mm
     if lowpass_hz > 0:
         gap_frames = int(round(MAX_GAP_FILL_S * md.rate_hz))
@@ -170,6 +171,8 @@ def angle_from_markers(
     """Knee flexion from two marker triads in a C3D/TRC file: :func:`angle_from_marker_data`
     on :func:`analysis.io.markers.read_markers` (also for the standing recording, when
     ``options.static`` is a path); ``info`` also carries the files' sha256 and reading notes."""
+    from analysis.io.markers import read_markers
+
     path = Path(path)
     md = read_markers(path)
     static_path = options.static_path
@@ -499,6 +502,8 @@ def angle_from_motion(
     tracked point each (the IMUs, :func:`angle_from_recording`). The standing recording of
     ``options.static`` (a ``_motion.tsv``) is read the same way. Returns the result of the
     path, plus the recording read (for :func:`write_bids_derivative`)."""
+    from analysis.io.bids import motion_imu, motion_markers, read_motion
+
     rec = read_motion(path)
     static_path = options.static_path
     static = None if static_path is None else read_motion(static_path)
@@ -636,6 +641,8 @@ def write_outputs(
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
         if opensim:
+            from analysis.io.mot import write_knee_mot
+
             write_knee_mot(out, time_s, res.flexion_deg, col)
         elif parquet:
             write_knee_parquet(out, time_s, res.flexion_deg, sidecar=sidecar.name)
@@ -678,6 +685,8 @@ def write_bids_derivative(
     (:func:`analysis.io.bids.write_knee_derivative`: ``DatasetType: derivative``,
     ``GeneratedBy`` with the package version and git commit, a ``desc-knee`` JNTANG
     ``_motion.tsv`` in degrees whose ``_motion.json`` carries :func:`method_sidecar`)."""
+    from analysis.io.bids import write_knee_derivative
+
     commit = _git_commit()
     generated_by = {
         "Name": "knee-pca (analysis)",

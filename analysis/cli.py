@@ -74,8 +74,7 @@ from analysis.core.kinematics.filtering import PAPER_LOWPASS_HZ
 from analysis.core.options import AXES, DATUMS, ORIENTATIONS, MethodOptions
 from analysis.errors import AxisError, InputError, exit_status
 from analysis.files import check_input_file
-from analysis.io.bids import find_motion, read_motion
-from analysis.io.markers import ReadWarning
+from analysis.io.imu import ReadWarning
 
 __all__ = ["main", "build_parser", "method_options", "FLAGS", "flag_words"]
 
@@ -371,6 +370,8 @@ def _bids_recording(args: argparse.Namespace, markers: bool) -> Path:
     """The ``_motion.tsv`` of ``--motion``, or of ``--bids`` and the entities: the one whose
     channels hold what ``--thigh`` names (POS tracked points for marker triads, else IMU
     tracked points) when the entities leave several tracking systems."""
+    from analysis.io.bids import find_motion, read_motion  # on use (analysis/angle.py)
+
     if args.motion:
         return check_input_file(args.motion)
     files = find_motion(args.bids, args.subject, args.task, args.session, args.run, args.tracksys)

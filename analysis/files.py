@@ -15,11 +15,13 @@ import contextlib
 import os
 from collections.abc import Iterator
 from pathlib import Path
-
-import pandas as pd
+from typing import TYPE_CHECKING
 
 from analysis.errors import InputError
 from analysis.layout import result_path
+
+if TYPE_CHECKING:  # pandas is imported by the result-table functions: a reader needs none
+    import pandas as pd
 
 __all__ = ["atomic_path", "atomic_write_text", "check_input_file", "write_result", "read_results"]
 
@@ -77,6 +79,8 @@ def read_results(
     build_dir: str | Path, stage: str, subjects: list[str], suffix: str = ""
 ) -> pd.DataFrame:
     """Concatenate one stage's per-subject result tables (subject IDs kept as strings)."""
+    import pandas as pd
+
     frames = []
     for s in subjects:
         p = result_path(build_dir, stage, s, suffix)

@@ -8,6 +8,9 @@ file's own rounding aside) with the sign decided, and the form's flags are check
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -244,3 +247,32 @@ def test_form_flags_are_one_line_errors(args, needle, tmp_path, capsys):
     assert main(["angle", *args, "--out", str(tmp_path / "o.csv")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and needle in err, err
+
+
+def test_an_opal_file_needs_no_marker_or_table_libraries(leg, tmp_path):
+    """The command on an Opal file, in a fresh interpreter, imports neither pandas nor ezc3d
+    (the BIDS, C3D, .mot and marker modules are imported on use: README Speed, issue 26),
+    and still writes its CSV and sidecar."""
+    trs, _ = leg
+    recs = {
+        lab: {
+            "sensor_id": sid, "time_us": (1_700_000_000_000_000 + np.round(tr.time_s * 1e6)).astype(np.uint64),
+            "acc_m_s2": tr.acc_m_s2, "gyro_rad_s": tr.gyro_rad_s, "mag_ut": tr.mag, "quat_wxyz": tr.quat_wxyz, "rate_hz": RATE_HZ,
+        }
+        for lab, sid, tr in (("Right Thigh", "11", trs["thigh"]), ("Right Shank", "12", trs["shank"]))
+    }  # fmt: skip
+    h5 = write_opal(tmp_path / "walk.h5", recs)
+    out = tmp_path / "knee.csv"
+    code = (
+        "import sys\n"
+        "from analysis.cli import main\n"
+        f"rc = main(['angle', '--imu', {str(h5)!r}, '--thigh', 'Right Thigh', "
+        f"'--shank', 'Right Shank', '--out', {str(out)!r}])\n"
+        "print(rc, sorted(m for m in ('pandas', 'ezc3d', 'pyarrow') if m in sys.modules))\n"
+    )
+    root = Path(__file__).resolve().parents[1]
+    got = subprocess.run(
+        [sys.executable, "-c", code], cwd=root, capture_output=True, text=True, check=False
+    )
+    assert got.stdout.strip().splitlines()[-1] == "0 []", got.stdout + got.stderr
+    assert out.is_file() and out.with_suffix(".json").is_file()

@@ -55,11 +55,15 @@ from pathlib import Path
 from analysis.core.sensors.imu import ImuSeries
 from analysis.errors import InputError
 from analysis.files import check_input_file
-from analysis.io._common import ImuRecording, ImuSensorInfo, SensorKey, read_text, resolve_sensor
+from analysis.io._common import (
+    ImuRecording,
+    ImuSensorInfo,
+    ReadWarning,
+    SensorKey,
+    read_text,
+    resolve_sensor,
+)
 from analysis.io.apdm_csv import apdm_sensor_keys, is_apdm_csv, read_apdm_csv
-from analysis.io.bids import motion_imu, read_motion
-from analysis.io.c3d import read_c3d
-from analysis.io.c3d_imu import read_c3d_imu
 from analysis.io.imu_table import (
     column_map_sensor_keys,
     column_map_series,
@@ -67,13 +71,17 @@ from analysis.io.imu_table import (
     read_imu_table,
 )
 from analysis.io.opal import read_opal, sensor_names
-from analysis.io.sto_imu import read_sto_imu
 from analysis.io.xsens import is_xsens_text, read_xsens, read_xsens_files
+
+# The BIDS, C3D and OpenSim .sto readers (and pandas and ezc3d behind them) are
+# imported by the function that reads that format, so that reading an Opal or Xsens file, the
+# day-long command's case, does not pay for them at start-up (README Speed)
 
 __all__ = [
     "IMU_FORMATS",
     "ImuRecording",
     "ImuSensorInfo",
+    "ReadWarning",
     "detect_imu_format",
     "imu_sensor_names",
     "read_imu",
@@ -184,6 +192,8 @@ def _apdm_csv(p: Path, names, notes) -> tuple[dict, dict, str]:
 
 
 def _sto(p: Path, names, notes) -> tuple[dict, dict, str]:
+    from analysis.io.sto_imu import read_sto_imu  # imported on use (above)
+
     got = read_sto_imu(p, names, notes=notes)
     info = {
         n: ImuSensorInfo(s.name, s.name, s.rate_hz, "opensim-sto", str(p)) for n, s in got.items()
@@ -192,6 +202,9 @@ def _sto(p: Path, names, notes) -> tuple[dict, dict, str]:
 
 
 def _c3d(p: Path, names, notes, columns) -> tuple[dict, dict, str]:
+    from analysis.io.c3d import read_c3d  # imported on use (above)
+    from analysis.io.c3d_imu import read_c3d_imu
+
     md = read_c3d(p)
     notes.extend(md.notes)
     clock = "C3D analog clock (t = 0 s at the first frame)"
@@ -239,6 +252,8 @@ def _table(p: Path, names, notes, columns) -> tuple[dict, dict, str]:
 
 
 def _bids(p: Path, names, notes) -> tuple[dict, dict, str]:
+    from analysis.io.bids import motion_imu, read_motion  # imported on use (above)
+
     rec = read_motion(p, notes)
     got = motion_imu(rec, names)
     notes.extend(got.notes[len(rec.notes) :])

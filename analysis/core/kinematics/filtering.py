@@ -48,13 +48,16 @@ missing third marker cannot be reconstructed from the other two without extra as
 from __future__ import annotations
 
 from functools import lru_cache
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 from scipy.interpolate import CubicSpline, PchipInterpolator
 from scipy.signal import butter, sosfiltfilt
 
 from analysis.errors import InputError
+
+if TYPE_CHECKING:  # pandas is imported where the gap table is made: the IMU path needs none
+    import pandas as pd
 
 __all__ = [
     "butter_zero_phase_sos",
@@ -284,6 +287,8 @@ def fill_gaps(
         interp = CubicSpline if method == "cubic" else PchipInterpolator
         f = interp(t[valid], p[valid, m, :], axis=0)
         p[idx, m, :] = f(t[idx])
+    import pandas as pd  # here, not at the top: the IMU path of the command needs no pandas
+
     gaps = pd.DataFrame(
         {
             "label": [labels[i] for i in mi],
