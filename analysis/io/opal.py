@@ -167,7 +167,7 @@ def _as_kind(arr: np.ndarray, kind: str, where: str) -> np.ndarray:
     if kind == "float":
         if not np.issubdtype(arr.dtype, np.number):
             raise InputError(where, f"must be numeric, found dtype {arr.dtype}")
-        return arr.astype(np.float64)
+        return arr.astype(np.float64, copy=False)
     if not np.issubdtype(arr.dtype, np.integer):
         raise InputError(where, f"must be integer microseconds (uint64), found dtype {arr.dtype}")
     if np.issubdtype(arr.dtype, np.signedinteger) and (arr < 0).any():
@@ -185,8 +185,11 @@ def _read_ds(p: Path, f, key: str, ncols: int | None, kind: str) -> np.ndarray:
     obj = f[key]
     if not isinstance(obj, h5py.Dataset):
         raise InputError(where, "is not a dataset")
+    # a numeric float dataset is converted to float64 by HDF5 as it is read (exact, and no
+    # second full-length copy of a float32 file's samples); anything else is read as stored
+    convert = kind == "float" and np.issubdtype(obj.dtype, np.number)
     try:
-        arr = np.asarray(obj[()])
+        arr = np.asarray(obj.astype(np.float64)[()] if convert else obj[()])
     except (OSError, RuntimeError, ValueError) as exc:
         raise InputError(
             where, f"unreadable (truncated or corrupt file: {' '.join(str(exc).split())[:80]})"
