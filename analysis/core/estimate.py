@@ -521,6 +521,17 @@ def flexion_from_triads(
     return TriadFlexion(res, sa, sb, geom, usable, options.axis, quality, chosen, datums)
 
 
+def _orientation_matrices(a: ImuSeries, b: ImuSeries, onboard: OnboardCheck | None, keep: slice):
+    """The two sensors' orientation matrices (N, 3, 3) of ``a.quat_wxyz``/``b.quat_wxyz`` (the
+    samples ``keep`` of the paired series): the onboard check's own when it left the file's
+    quaternions as they are (the same conversion of the same numbers, made once), else
+    converted here; and the check without them (the result does not hold them)."""
+    if onboard is None or onboard.d_thigh is None or onboard.d_shank is None:
+        return quat_wxyz_to_matrix(a.quat_wxyz), quat_wxyz_to_matrix(b.quat_wxyz), onboard
+    d_a, d_b = onboard.d_thigh[keep], onboard.d_shank[keep]
+    return d_a, d_b, replace(onboard, d_thigh=None, d_shank=None)
+
+
 def flexion_from_imus(
     thigh: ImuSeries,
     shank: ImuSeries,
@@ -559,7 +570,7 @@ def flexion_from_imus(
         raise InputError(
             where, f"too few samples inside the span {span_s}: {a.time_s.size} < {MIN_SAMPLES}"
         )
-    d_a, d_b = quat_wxyz_to_matrix(a.quat_wxyz), quat_wxyz_to_matrix(b.quat_wxyz)
+    d_a, d_b, onboard = _orientation_matrices(a, b, est.onboard, keep)
     segments = PairedSegments.from_quaternions(
         a.quat_wxyz,
         b.quat_wxyz,
@@ -592,5 +603,5 @@ def flexion_from_imus(
         est.warnings,
         chosen,
         datums,
-        est.onboard,
+        onboard,
     )

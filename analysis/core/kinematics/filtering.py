@@ -54,6 +54,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline, PchipInterpolator
 from scipy.signal import butter, sosfiltfilt
 
+from analysis.core.kinematics.linalg import finite_rows
 from analysis.errors import InputError
 
 if TYPE_CHECKING:  # pandas is imported where the gap table is made: the IMU path needs none
@@ -150,7 +151,7 @@ def lowpass_runs(x: np.ndarray, sos: np.ndarray, min_run: int = 3) -> np.ndarray
     out = np.full_like(x, np.nan)
     flat = x.reshape(x.shape[0], -1)
     oflat = out.reshape(x.shape[0], -1)
-    valid = np.isfinite(flat).all(axis=1)
+    valid = finite_rows(flat)
     nz = min((sos[:, 2] == 0).sum(), (sos[:, 5] == 0).sum())
     default_pad = 3 * (2 * len(sos) + 1 - nz)
     starts, lengths = _runs(valid)

@@ -20,6 +20,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from analysis.core.kinematics.linalg import finite_rows
+
 __all__ = [
     "quat_wxyz_to_matrix",
     "matrix_to_quat_wxyz",
@@ -34,7 +36,7 @@ __all__ = [
 
 def _valid_rows(a: np.ndarray) -> np.ndarray:
     """True for rows (axis 0) whose entries are all finite."""
-    return np.isfinite(a.reshape(a.shape[0], -1)).all(axis=1)
+    return finite_rows(a)
 
 
 def quat_wxyz_to_matrix(q_wxyz: np.ndarray) -> np.ndarray:
@@ -248,7 +250,7 @@ def frame_alignment(v_from: np.ndarray, v_to: np.ndarray) -> np.ndarray:
     Raises ValueError when fewer than 3 finite pairs exist.
     """
     a, b = np.asarray(v_from, float), np.asarray(v_to, float)
-    ok = np.isfinite(a).all(axis=1) & np.isfinite(b).all(axis=1)
+    ok = finite_rows(a) & finite_rows(b)
     if ok.sum() < 3:
         raise ValueError(f"frame_alignment: only {int(ok.sum())} finite vector pairs")
     u, _, vt = np.linalg.svd(a[ok].T @ b[ok])

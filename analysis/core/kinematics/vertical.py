@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.ndimage import uniform_filter1d
 
-from analysis.core.kinematics.linalg import gemv
+from analysis.core.kinematics.linalg import finite_rows, gemv, row_norms
 
 __all__ = [
     "Vertical",
@@ -59,7 +59,7 @@ def unit_rows(v: np.ndarray) -> np.ndarray:
     """Rows of ``v`` (..., 3) scaled to unit length (NaN for a zero or NaN row)."""
     v = np.asarray(v, dtype=float)
     with np.errstate(invalid="ignore", divide="ignore"):
-        return v / np.linalg.norm(v, axis=-1, keepdims=True)
+        return v / row_norms(v, keepdims=True)
 
 
 @dataclass(frozen=True)
@@ -138,14 +138,14 @@ def _window_tilt_spread_deg(up: np.ndarray, rate_hz: float) -> np.ndarray:
     :data:`QUIET_WINDOW_S` window, after a :data:`QUIET_SMOOTH_S` moving average (so that
     sensor noise, e.g. ~1 deg per frame for a 5 cm marker triad, does not count as motion);
     inf where a window has a missing sample."""
-    ok = np.isfinite(up).all(axis=1)
+    ok = finite_rows(up)
     u = np.where(ok[:, None], up, 0.0)
     sm = max(1, int(round(QUIET_SMOOTH_S * float(rate_hz))))
     u = unit_rows(uniform_filter1d(u, sm, axis=0, mode="nearest"))
     win = _window(rate_hz)
     m = uniform_filter1d(np.nan_to_num(u), win, axis=0, mode="nearest")
     frac = uniform_filter1d(ok.astype(float), win + sm, mode="nearest")
-    r = np.linalg.norm(m, axis=1)
+    r = row_norms(m)
     spread = np.degrees(np.sqrt(np.clip(2.0 * (1.0 - r), 0.0, None)))
     return np.where(frac > 0.999, spread, np.inf)
 
@@ -193,7 +193,7 @@ def vertical_from_accelerometers(
         acc = np.asarray(acc, float)
         gyro = np.asarray(gyro, float)
         up = unit_rows(acc)
-        mag = uniform_filter1d(np.nan_to_num(np.linalg.norm(acc, axis=1), nan=0.0), win)
+        mag = uniform_filter1d(np.nan_to_num(row_norms(acc), nan=0.0), win)
         rate2 = uniform_filter1d(np.nan_to_num(np.sum(gyro**2, axis=1), nan=1e6), win)
         quiet &= _window_tilt_spread_deg(up, rate_hz) < QUIET_MAX_TILT_DEG
         quiet &= np.abs(mag - G_M_S2) < QUIET_MAX_ACC_DEV_M_S2

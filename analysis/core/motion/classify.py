@@ -44,6 +44,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from analysis.core.kinematics.linalg import finite_rows
 from analysis.core.kinematics.segments import PairedSegments
 from analysis.core.kinematics.vertical import G_M_S2, MIN_QUIET_UPRIGHT_S
 from analysis.core.motion.features import (
@@ -71,6 +72,7 @@ from analysis.core.motion.features import (
     lone_swing_window,
     lone_swings,
     lowpass,
+    lowpassed_gyros,
     mean_vertical_axes,
     posture_passages,
     sagittal_pitch_deg,
@@ -291,6 +293,13 @@ def _long_axes(inputs: MotionInputs, gait, strides: int, rest, rate_hz: float, g
     return la, lb, note + ("; " + shank_note if shank_note else "")
 
 
+def _same_axis(u: np.ndarray | None, v: np.ndarray | None) -> bool:
+    """Both None, or the same vector (an inclination from it need not be made again)."""
+    if u is None or v is None:
+        return u is None and v is None
+    return bool(np.array_equal(u, v))
+
+
 def _features(inputs: MotionInputs, rate_hz: float) -> _Features:
     """The sign-free features of the module docstring, in the order they depend on each
     other: strides (with the geometry's thigh inclination), long axes, inclinations,
@@ -301,11 +310,14 @@ def _features(inputs: MotionInputs, rate_hz: float) -> _Features:
     def incl(up, axis):
         return lowpass(inclination_deg(up, axis)[:, None], POSTURE_LOWPASS_HZ, rate_hz)[:, 0]
 
-    quiet, slow = stillness(inputs, rate_hz, knee)
+    # each low-pass of a whole-rate signal is made once and passed on
+    gyro_lp = lowpassed_gyros(inputs, rate_hz)
+    force = None if inputs.acc_a_m_s2 is None else force_magnitudes(inputs, rate_hz)
+    quiet, slow = stillness(inputs, rate_hz, knee, gyro_lp=gyro_lp, force=force)
     geom_axes = _geometry_axes(inputs, slow)
     la, lb = geom_axes[:2]
     thigh, shank = incl(inputs.up_a, la), incl(inputs.up_b, lb)
-    swing = swing_rate(inputs, rate_hz)
+    swing = swing_rate(inputs, rate_hz, gyro_b_lp=gyro_lp[1])
     pk, valid, dt = gait_strides(swing, knee, rate_hz)
     gait_codes, cadence, peaks, strides = gait_labels(pk, valid, dt, n, rate_hz)
     lone = lone_swings(swing, knee, thigh, (pk, valid), quiet, rate_hz)
@@ -324,14 +336,15 @@ def _features(inputs: MotionInputs, rate_hz: float) -> _Features:
     standing = (thigh <= UPRIGHT_MAX_DEG) & (shank <= SHANK_UPRIGHT_MAX_DEG) & quiet & ~gait
     standing = _min_runs(standing, win_samples(MIN_QUIET_UPRIGHT_S, rate_hz))
     seated = (thigh >= SEATED_MIN_DEG) & (shank <= SEATED_MAX_SHANK_DEG) & slow & ~gait
+    first = geom_axes[:2]
     la, lb, note = _long_axes(inputs, gait, strides, (standing, seated), rate_hz, geom_axes)
-    thigh, shank = incl(inputs.up_a, la), incl(inputs.up_b, lb)
+    thigh = thigh if _same_axis(la, first[0]) else incl(inputs.up_a, la)
+    shank = shank if _same_axis(lb, first[1]) else incl(inputs.up_b, lb)
     pitch = sagittal_pitch_deg(inputs.up_a, inputs.axis_a, la)
     posture, passages = posture_passages(thigh, knee, gait, rate_hz, turning, pitch, shank)
-    takeoff, landing = flights(inputs, rate_hz)
+    takeoff, landing = flights(inputs, rate_hz, force=force)
     jump = jump_mask(takeoff, landing, quiet, rate_hz)
     passages = _drop_countermovements(posture, passages, jump)
-    force = None if inputs.acc_a_m_s2 is None else force_magnitudes(inputs, rate_hz)
     notes = (note,) + (() if force is not None else ("no specific force: jumps unknown",))
     return _Features(
         knee, thigh, shank, swing, gait_codes, cadence, peaks, quiet, slow, posture, passages,
@@ -501,7 +514,7 @@ def classify_motion(inputs: MotionInputs, rate_hz: float) -> MotionTimeline:
         raise ValueError(f"rate_hz must be positive, got {rate_hz!r}")
     valid = np.isfinite(np.asarray(inputs.theta_deg, float))
     for v in (inputs.gyro_a_rad_s, inputs.gyro_b_rad_s, inputs.up_a, inputs.up_b):
-        valid &= np.isfinite(np.asarray(v, float)).all(axis=1)
+        valid &= finite_rows(np.asarray(v, float))
     f = _features(inputs, rate)
     codes = _assemble(f, valid, rate)
     return MotionTimeline(

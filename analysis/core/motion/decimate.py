@@ -30,6 +30,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from analysis.core.kinematics.linalg import finite_rows
 from analysis.core.motion.classify import MotionInputs, MotionTimeline, classify_motion
 from analysis.core.motion.features import CODE, LABELS, flights, label_runs, unit, unwrapped
 
@@ -123,7 +124,7 @@ def classify_motion_decimated(inputs: MotionInputs, rate_hz: float) -> MotionTim
     codes = coarse.codes[nearest]
     valid = np.isfinite(np.asarray(inputs.theta_deg, float))
     for v in (inputs.gyro_a_rad_s, inputs.gyro_b_rad_s, inputs.up_a, inputs.up_b):
-        valid &= np.isfinite(np.asarray(v, float)).all(axis=1)
+        valid &= finite_rows(np.asarray(v, float))
     codes[~valid] = CODE["unknown"]
     events = dict(coarse.events)
     events["swing_peak_s"] = _swing_peaks_s(coarse.events.get("swing_peak_s", ()), inputs, rate, q)

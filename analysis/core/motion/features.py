@@ -19,6 +19,7 @@ from scipy.ndimage import maximum_filter1d, minimum_filter1d, uniform_filter1d
 from scipy.signal import find_peaks
 
 from analysis.core.kinematics.filtering import butter_zero_phase_sos, lowpass_runs
+from analysis.core.kinematics.linalg import row_norms
 from analysis.core.kinematics.vertical import (
     G_M_S2,
     QUIET_MAX_ACC_DEV_M_S2,
@@ -84,6 +85,7 @@ __all__ = [
     "posture_passages",
     "stillness",
     "force_magnitudes",
+    "lowpassed_gyros",
     "flights",
     "jump_mask",
     "heading_rate_deg_s",
@@ -336,7 +338,7 @@ def label_runs(codes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def unit(v: np.ndarray) -> np.ndarray:
     v = np.asarray(v, float)
     with np.errstate(invalid="ignore", divide="ignore"):
-        return v / np.linalg.norm(v, axis=-1, keepdims=True)
+        return v / row_norms(v, keepdims=True)
 
 
 def unwrapped(theta_deg: np.ndarray) -> np.ndarray:
@@ -449,13 +451,18 @@ def sagittal_pitch_deg(up: np.ndarray, axis: np.ndarray, long_axis: np.ndarray |
 
 
 # ------------------------------------------------------------------------------- strides
-def swing_rate(inputs: MotionInputs, rate_hz: float) -> np.ndarray:
+def swing_rate(
+    inputs: MotionInputs, rate_hz: float, *, gyro_b_lp: np.ndarray | None = None
+) -> np.ndarray:
     """The shank's angular rate about the knee axis (rad/s, low-passed at the gait rules'
     6 Hz), in the polarity of its fastest rotations (the mid-swing peaks of gait: Aminian et
     al. 2002; Salarian et al. 2004): whichever sign's 99th percentile is larger is made
     positive, so the result does not depend on the axis sign (and a backward walk's swing is
-    found as a forward walk's)."""
-    g = lowpass(np.asarray(inputs.gyro_b_rad_s, float), SWING_LOWPASS_HZ, rate_hz)
+    found as a forward walk's). ``gyro_b_lp``: the shank's angular velocity already low-passed
+    so (:func:`stillness` filters the same signal)."""
+    g = gyro_b_lp
+    if g is None:
+        g = lowpass(np.asarray(inputs.gyro_b_rad_s, float), SWING_LOWPASS_HZ, rate_hz)
     y = g @ unit(inputs.axis_b)
     if not np.isfinite(y).any():
         return y
@@ -801,47 +808,69 @@ def posture_passages(
 
 
 # ----------------------------------------------------------------------------- stillness
-def stillness(inputs: MotionInputs, rate_hz: float, knee_deg: np.ndarray):
+def stillness(
+    inputs: MotionInputs,
+    rate_hz: float,
+    knee_deg: np.ndarray,
+    *,
+    gyro_lp: tuple | None = None,
+    force: list | None = None,
+):
     """``(quiet, slow)`` (N,) bool: over a :data:`QUIET_WINDOW_S` window each segment's RMS
     angular rate is below the datum's :data:`~analysis.core.datum.resolve.QUIET_MAX_GYRO_RAD_S`
     (quiet; and, with specific forces, their mean magnitude within
     :data:`~analysis.core.datum.resolve.QUIET_MAX_ACC_DEV_M_S2` of g) or below
     :data:`STANDING_MAX_GYRO_RAD_S` with a knee excursion under
-    :data:`STANDING_MAX_KNEE_RANGE_DEG` over 1 s (slow: relaxed standing, weight shifts)."""
+    :data:`STANDING_MAX_KNEE_RANGE_DEG` over 1 s (slow: relaxed standing, weight shifts).
+    ``gyro_lp`` (both angular velocities low-passed at :data:`SWING_LOWPASS_HZ`) and ``force``
+    (:func:`force_magnitudes`): the filtered signals when the caller has them already."""
     win = win_samples(QUIET_WINDOW_S, rate_hz)
     quiet, slow = np.ones(inputs.n, bool), np.ones(inputs.n, bool)
-    for g in (inputs.gyro_a_rad_s, inputs.gyro_b_rad_s):
-        rms = moving_rms(lowpass(np.asarray(g, float), SWING_LOWPASS_HZ, rate_hz), win)
+    if gyro_lp is None:
+        gyro_lp = lowpassed_gyros(inputs, rate_hz)
+    for g in gyro_lp:
+        rms = moving_rms(g, win)
         quiet &= rms <= QUIET_MAX_GYRO_RAD_S
         slow &= rms <= STANDING_MAX_GYRO_RAD_S
     slow &= ~(moving_range(knee_deg, win) > STANDING_MAX_KNEE_RANGE_DEG)
     if inputs.acc_a_m_s2 is not None:
-        for f in force_magnitudes(inputs, rate_hz):
+        for f in force_magnitudes(inputs, rate_hz) if force is None else force:
             bad = uniform_filter1d((~np.isfinite(f)).astype(float), win, mode="nearest") > 0
             mean = uniform_filter1d(np.nan_to_num(f, nan=0.0), win, mode="nearest")
             quiet &= ~bad & (np.abs(mean - G_M_S2) <= QUIET_MAX_ACC_DEV_M_S2)
     return quiet, slow
 
 
+def lowpassed_gyros(inputs: MotionInputs, rate_hz: float) -> tuple[np.ndarray, np.ndarray]:
+    """Both segments' angular velocities (rad/s, (N, 3)) low-passed at the gait rules'
+    :data:`SWING_LOWPASS_HZ` (what :func:`stillness` and :func:`swing_rate` read)."""
+    return tuple(
+        lowpass(np.asarray(g, float), SWING_LOWPASS_HZ, rate_hz)
+        for g in (inputs.gyro_a_rad_s, inputs.gyro_b_rad_s)
+    )
+
+
 def force_magnitudes(inputs: MotionInputs, rate_hz: float) -> list[np.ndarray]:
     """Each segment's specific-force magnitude (m/s^2), low-passed at :data:`ACC_LOWPASS_HZ`."""
     out = []
     for acc in (inputs.acc_a_m_s2, inputs.acc_b_m_s2):
-        m = np.linalg.norm(np.asarray(acc, float), axis=1)[:, None]
+        m = row_norms(np.asarray(acc, float))[:, None]
         out.append(lowpass(m, ACC_LOWPASS_HZ, rate_hz)[:, 0])
     return out
 
 
 # ---------------------------------------------------------------------------- jumps, turns
-def flights(inputs: MotionInputs, rate_hz: float) -> tuple[np.ndarray, np.ndarray]:
+def flights(
+    inputs: MotionInputs, rate_hz: float, *, force: list | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Take-off and landing sample indices of the flights: both segments' specific force
     (magnitude, low-passed at :data:`ACC_LOWPASS_HZ`) below :data:`FREE_FALL_MAX_M_S2` for
     :data:`FLIGHT_MIN_S` to :data:`FLIGHT_MAX_S` (free fall: in flight the hip's path is
     ballistic and the sensors feel only the segments' own rotation). None without specific
-    forces."""
+    forces. ``force``: :func:`force_magnitudes` when the caller has it already."""
     if inputs.acc_a_m_s2 is None:
         return np.zeros(0, int), np.zeros(0, int)
-    fa, fb = force_magnitudes(inputs, rate_hz)
+    fa, fb = force_magnitudes(inputs, rate_hz) if force is None else force
     st, en = true_runs((fa < FREE_FALL_MAX_M_S2) & (fb < FREE_FALL_MAX_M_S2))
     dur = (en - st) / float(rate_hz)
     keep = (dur >= FLIGHT_MIN_S) & (dur <= FLIGHT_MAX_S)

@@ -47,6 +47,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from analysis.core.kinematics.linalg import finite_rows
 from analysis.core.kinematics.rotations import (
     body_angular_velocity,
     frame_alignment,
@@ -165,6 +166,10 @@ class OnboardCheck:
     The corrected orientation of a sensor is ``up_rotation @ D_file @ check.c_o_s`` (a
     realigned frame; identity otherwise), so that a recording read in pieces gets the
     corrections of the check made on its informative windows (:mod:`analysis.core.daylong`).
+    d_thigh, d_shank : (N, 3, 3) the orientation matrices of ``q_thigh_wxyz``/``q_shank_wxyz``
+        when nothing was corrected (the file's quaternions, converted once for the check), so
+        that the method need not convert them again; None otherwise, and once the method has
+        taken them (:func:`analysis.core.estimate.flexion_from_imus`).
     """
 
     q_thigh_wxyz: np.ndarray
@@ -175,6 +180,8 @@ class OnboardCheck:
     notes: tuple[str, ...] = ()
     warnings: tuple[str, ...] = ()
     up_rotation: np.ndarray | None = None
+    d_thigh: np.ndarray | None = field(default=None, repr=False)
+    d_shank: np.ndarray | None = field(default=None, repr=False)
 
     def corrected(self, name: str, d_file: np.ndarray) -> np.ndarray:
         """The corrected orientation matrices (N, 3, 3) of sensor ``name`` ("thigh" or
@@ -276,14 +283,14 @@ def _frame_fit(time_s, d_g_o, gyro_rad_s, rate_hz: float, quat_wxyz=None) -> Fra
         t_sub, d_sub, g, edge = _subsample(time_s, quat_wxyz, gyro_rad_s, blocks)
         w_q = _off_gaps(body_angular_velocity(d_sub, rate_hz), t_sub, rate_hz)
         w_q[edge] = np.nan
-    ok = np.isfinite(w_q).all(axis=1) & np.isfinite(g).all(axis=1)
+    ok = finite_rows(w_q) & finite_rows(g)
     scale = _rms(g[ok])
     if ok.sum() < 10 or not scale >= MIN_GYRO_RMS_RAD_S:
         return FrameCheck("not checked", np.eye(3))
     fits = []
     for off in _OFFSETS:  # five offsets
         gs = _shifted(g, off)
-        m = ok & np.isfinite(gs).all(axis=1)
+        m = ok & finite_rows(gs)
         c = frame_alignment(gs[m], w_q[m])
         fits.append((_rms(w_q[m] - gs[m] @ c.T) / scale, _rms(w_q[m] - gs[m]) / scale, off, c))
     aligned, plain, off, c = min(fits, key=lambda f: f[0])
@@ -305,7 +312,7 @@ def _frame_fit(time_s, d_g_o, gyro_rad_s, rate_hz: float, quat_wxyz=None) -> Fra
 def _global_up(d_g_s: np.ndarray, acc_m_s2: np.ndarray) -> np.ndarray | None:
     """Mean specific force in G over the recording, in units of g (None if not finite)."""
     f = np.einsum("kij,kj->ki", d_g_s, np.asarray(acc_m_s2, float))
-    ok = np.isfinite(f).all(axis=1)
+    ok = finite_rows(f)
     return f[ok].mean(axis=0) / G_M_S2 if ok.sum() >= 10 else None
 
 
@@ -409,6 +416,8 @@ def check_onboard(thigh, shank, rate_hz: float) -> OnboardCheck:
         )
     if not notes and e is None:  # nothing corrected: the file's quaternions, bit for bit
         qa, qb = np.asarray(thigh.quat_wxyz, float), np.asarray(shank.quat_wxyz, float)
-    else:
-        qa, qb = (matrix_to_quat_wxyz(d) for d in mats)
+        return OnboardCheck(
+            qa, qb, checks[0], checks[1], up, (), tuple(warns), None, mats[0], mats[1]
+        )
+    qa, qb = (matrix_to_quat_wxyz(d) for d in mats)
     return OnboardCheck(qa, qb, checks[0], checks[1], up, tuple(notes), tuple(warns), e)
