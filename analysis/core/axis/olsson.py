@@ -45,6 +45,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from analysis.core.kinematics.linalg import cross3, row_norms
 from analysis.errors import AxisError, InputError
 
 __all__ = [
@@ -130,8 +131,8 @@ def _unit(v: np.ndarray) -> np.ndarray:
 def _tangent_basis(j: np.ndarray) -> np.ndarray:
     """(3, 2) orthonormal basis of the plane orthogonal to unit vector ``j``."""
     h = np.eye(3)[int(np.argmin(np.abs(j)))]
-    b1 = _unit(np.cross(j, h))
-    return np.column_stack([b1, np.cross(j, b1)])
+    b1 = _unit(cross3(j, h))
+    return np.column_stack([b1, cross3(j, b1)])
 
 
 def olsson_residuals(
@@ -149,15 +150,15 @@ def olsson_residuals(
     """
     ja, jb = _unit(np.asarray(axis_a, float)), _unit(np.asarray(axis_b, float))
     ga, gb = np.asarray(gyro_a, float), np.asarray(gyro_b, float)
-    e_g = np.linalg.norm(np.cross(ga, ja), axis=1) - np.linalg.norm(np.cross(gb, jb), axis=1)
+    e_g = row_norms(cross3(ga, ja)) - row_norms(cross3(gb, jb))
     e_a = np.asarray(acc_a, float) @ ja - np.asarray(acc_b, float) @ jb
     return e_g, e_a
 
 
 def _jacobian(g, a, j, sign, eps=1e-9):
     """Residual blocks' derivatives w.r.t. one axis (N, 3) each: d e_g / dj, d e_a / dj."""
-    c = np.cross(g, j)
-    n = np.maximum(np.linalg.norm(c, axis=1), eps)
+    c = cross3(g, j)
+    n = np.maximum(row_norms(c), eps)
     gg = np.einsum("ij,ij->i", g, g)
     d_g = (gg[:, None] * j - (g @ j)[:, None] * g) / n[:, None]
     return sign * d_g, sign * a

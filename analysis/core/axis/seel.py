@@ -141,6 +141,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from analysis.core.kinematics.linalg import cross3, row_norms
 from analysis.core.kinematics.rotations import quat_wxyz_to_matrix
 from analysis.errors import InputError
 
@@ -239,7 +240,7 @@ def _unit(v: np.ndarray) -> np.ndarray:
 def _norm_grad(g: np.ndarray, j: np.ndarray, eps: float = 1e-12) -> tuple[np.ndarray, np.ndarray]:
     """``||g_k x j||`` (N,) and its gradient w.r.t. j (N, 3):
     ``(|g|^2 j - (g.j) g) / ||g x j||``."""
-    n = np.linalg.norm(np.cross(g, j), axis=1)
+    n = row_norms(cross3(g, j))
     gg = np.einsum("ij,ij->i", g, g)
     d = (gg[:, None] * j - (g @ j)[:, None] * g) / np.maximum(n, eps)[:, None]
     return n, d
@@ -293,8 +294,8 @@ def seel_cost(
     here).
     """
     g1, g2 = _clean(gyro_thigh_rad_s, gyro_shank_rad_s)
-    e = np.linalg.norm(np.cross(g1, _unit(np.asarray(axis_A, float))), axis=1) - np.linalg.norm(
-        np.cross(g2, _unit(np.asarray(axis_B, float))), axis=1
+    e = row_norms(cross3(g1, _unit(np.asarray(axis_A, float)))) - row_norms(
+        cross3(g2, _unit(np.asarray(axis_B, float)))
     )
     return float(e @ e)
 
@@ -355,15 +356,15 @@ def _phase_coherence(g1, g2, j1, j2, rate_hz) -> float:
     w1 = g1 - (g1 @ j1)[:, None] * j1
     w2 = g2 - (g2 @ j2)[:, None] * j2
     # fixed in-plane bases
-    x1 = _unit(np.cross(j1, np.eye(3)[np.argmin(np.abs(j1))]))
-    y1 = np.cross(j1, x1)
-    x2 = _unit(np.cross(j2, np.eye(3)[np.argmin(np.abs(j2))]))
-    y2 = np.cross(j2, x2)
+    x1 = _unit(cross3(j1, np.eye(3)[np.argmin(np.abs(j1))]))
+    y1 = cross3(j1, x1)
+    x2 = _unit(cross3(j2, np.eye(3)[np.argmin(np.abs(j2))]))
+    y2 = cross3(j2, x2)
     psi1 = np.arctan2(w1 @ y1, w1 @ x1)
     psi2 = np.arctan2(w2 @ y2, w2 @ x2)
     qdot = g2 @ j2 - g1 @ j1
     q = np.concatenate([[0.0], np.cumsum(0.5 * (qdot[1:] + qdot[:-1]))]) / rate_hz
-    wt = np.linalg.norm(w1, axis=1) * np.linalg.norm(w2, axis=1)
+    wt = row_norms(w1) * row_norms(w2)
     if wt.sum() <= 0:
         return 0.0
     best = 0.0

@@ -6,14 +6,16 @@ calls (no per-sample Python loops, no (N, 3, 3) x (N, 3, 3) chains where a matri
 product suffices). :func:`row_norms` and :func:`finite_rows` are NumPy's own
 ``np.linalg.norm(v, axis=-1)`` and ``np.isfinite(x).all(axis=1)``, bit for bit, written column by
 column: NumPy reduces a row of three values in a slow strided loop (a 1-h recording's
-460,800 rows: about 8 ms a call, against 2 ms and 0.5 ms here; issue 26).
+460,800 rows: about 8 ms a call, against 2 ms and 0.5 ms here; issue 26). :func:`cross3` is
+``np.cross`` of 3-vectors, bit for bit, without its axis handling (about 15 us a call, which
+the axis estimators' iterations make thousands of times).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["mv", "mtv", "gemv", "rowdot", "mtm", "row_norms", "finite_rows"]
+__all__ = ["mv", "mtv", "gemv", "rowdot", "mtm", "row_norms", "finite_rows", "cross3"]
 
 #: widest row summed column by column (NumPy sums fewer than 8 values in order; wider rows
 #: are left to it)
@@ -81,3 +83,22 @@ def finite_rows(x: np.ndarray) -> np.ndarray:
     for j in range(1, flat.shape[1]):  # loop over (at most 15 more) columns
         ok &= np.isfinite(flat[:, j])
     return ok
+
+
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product of 3-vectors along the last axis, broadcast as ``np.cross(a, b)`` is
+    (``(N, 3) x (3,)``, ``(3,) x (3,)``, ``(N, 3) x (N, 3)``), with NumPy's own products and
+    differences (``a1 b2 - a2 b1``, ...), so equal to it bit for bit.
+
+    >>> cross3(np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))
+    array([0., 0., 1.])
+    """
+    a, b = np.asarray(a), np.asarray(b)
+    if a.shape[-1:] != (3,) or b.shape[-1:] != (3,):
+        return np.cross(a, b)
+    if a.ndim == 1 and b.ndim == 1:  # two vectors: the same products on scalars
+        (a0, a1, a2), (b0, b1, b2) = a.tolist(), b.tolist()
+        return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from analysis.core.kinematics.linalg import finite_rows, row_norms
+from analysis.core.kinematics.linalg import cross3, finite_rows, row_norms
 
 
 @pytest.mark.parametrize("k", [1, 2, 3, 4, 5, 9])
@@ -44,3 +44,20 @@ def test_finite_rows_equal_numpy(shape):
         flat[3, 0] = -np.inf
     want = np.isfinite(x) if x.ndim == 1 else np.isfinite(x.reshape(50, -1)).all(axis=1)
     np.testing.assert_array_equal(finite_rows(x), want)
+
+
+@pytest.mark.parametrize(
+    "shapes", [((200, 3), (200, 3)), ((200, 3), (3,)), ((3,), (200, 3)), ((3,), (3,))]
+)
+def test_cross3_equals_numpy_bit_for_bit(shapes):
+    rng = np.random.default_rng(7)
+    for _ in range(50):
+        a = rng.normal(size=shapes[0]) * 10.0 ** rng.integers(-6, 6)
+        b = rng.normal(size=shapes[1]) * 10.0 ** rng.integers(-6, 6)
+        np.testing.assert_array_equal(cross3(a, b), np.cross(a, b))
+
+
+def test_cross3_leaves_other_shapes_to_numpy():
+    a, b = np.array([[1.0, 2.0, 3.0, 4.0]]), np.array([[3.0, 4.0, 5.0, 6.0]])
+    with pytest.raises(ValueError):
+        cross3(a, b)  # np.cross's own error: no cross product of 4-vectors
