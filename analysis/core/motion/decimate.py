@@ -2,10 +2,16 @@
 
 The classes live below a few hertz (:mod:`analysis.core.motion.features` low-passes every
 feature at 0.8-6 Hz before it thresholds it), so :func:`classify_motion_decimated` runs
-:func:`analysis.core.motion.classify.classify_motion` unchanged on every ``q``-th sample of the
-inputs, at about :data:`CLASSIFY_RATE_HZ` (a recording at 128 Hz: 32 Hz; block means were
-tried first: their 6 % attenuation at the 6 Hz swing low-pass lost gait strides near the
-2 rad/s swing threshold, and with them the long axes, on a cohort trial) and returns a :class:`~analysis.core.motion.classify.MotionTimeline` at the input's rate:
+:func:`analysis.core.motion.classify.classify_motion` unchanged on the inputs decimated by
+``q`` to about :data:`CLASSIFY_RATE_HZ` (a recording at 128 Hz: 32 Hz), and returns a
+:class:`~analysis.core.motion.classify.MotionTimeline` at the input's rate. The decimation is
+anti-aliased (:func:`scipy.signal.resample_poly`, a linear-phase FIR low-pass at the new
+Nyquist frequency): every ``q``-th sample alone folded a foot strike's or a vibration's content
+near 26-38 Hz into the 0-6 Hz features (tests/core/motion/test_decimate.py shakes both
+gyroscopes at 30 Hz: 65-72 % agreement picked, 98-99 % filtered; qmt's real knees 77.9 and
+85.9 % picked, 89.6 and 96.0 % filtered). Block means were tried first: their 6 % attenuation at
+the 6 Hz swing low-pass lost gait strides near the 2 rad/s swing threshold, and with them the
+long axes, on a cohort trial. Then:
 
 * each sample takes the label of the nearest classified sample (a sample with a missing input is "unknown", as in the
   full-rate classifier); the windows are the runs of those labels, with the decimated
@@ -14,7 +20,8 @@ tried first: their 6 % attenuation at the 6 Hz swing low-pass lost gait strides 
   peak to the largest shank rate about the knee axis within q samples of it, and the flights'
   take-off and landing found again on the full-rate specific force (only when the decimated
   timeline has a jump);
-* the inclinations are interpolated to the full rate, the cadence repeated.
+* the inclinations are interpolated to the full rate, the cadence and the slow samples (what
+  the datum's standing evidence keeps) repeated.
 
 The rules of the classes stay in ``features.py`` / ``classify.py``; this module only changes
 the rate they run at. The method (:func:`analysis.core.flexion.knee_flexion`) still runs the
@@ -29,6 +36,7 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
+from scipy.signal import resample_poly
 
 from analysis.core.kinematics.linalg import finite_rows
 from analysis.core.motion.classify import MotionInputs, MotionTimeline, classify_motion
@@ -47,8 +55,27 @@ def decimation_factor(rate_hz: float) -> int:
 
 
 def _picked(x: np.ndarray | None, q: int) -> np.ndarray | None:
-    """Every ``q``-th row of ``x`` (from the first)."""
-    return None if x is None else np.asarray(x, float)[::q]
+    """``x`` (N, ...) at every ``q``-th row (from the first), anti-aliased: a polyphase FIR
+    low-pass at the new rate's Nyquist frequency (:func:`scipy.signal.resample_poly`, its
+    default Kaiser window; linear phase, no delay), so that content above it (a foot strike's
+    impact in a gyroscope) does not fold into the features' 0.8-6 Hz bands. Missing rows are
+    bridged by straight lines for the filtering only (at the ends: held), and a decimated row
+    whose sample, or a neighbour within ``q``, was missing is NaN again."""
+    if x is None:
+        return None
+    x = np.asarray(x, float)
+    flat = x.reshape(x.shape[0], -1)
+    bad = ~finite_rows(flat)
+    if bad.all():
+        return x[::q]
+    if bad.any():
+        t, ok = np.arange(flat.shape[0]), ~bad
+        flat = np.column_stack([np.interp(t, t[ok], c[ok]) for c in flat.T])
+    out = resample_poly(flat, 1, q, axis=0, padtype="line")
+    if bad.any():
+        near = np.convolve(bad.astype(float), np.ones(2 * q + 1), mode="same") > 0
+        out[near[::q]] = np.nan
+    return out.reshape((out.shape[0],) + x.shape[1:])
 
 
 def _decimated(inputs: MotionInputs, q: int) -> MotionInputs:
@@ -145,4 +172,5 @@ def classify_motion_decimated(inputs: MotionInputs, rate_hz: float) -> MotionTim
         shank_inclination_deg=spread(coarse.shank_inclination_deg),
         cadence_spm=None if coarse.cadence_spm is None else coarse.cadence_spm[nearest],
         notes=coarse.notes + (f"classified at {rate / q:.4g} Hz (every {q}th sample)",),
+        slow=None if coarse.slow is None else coarse.slow[nearest] & valid,
     )

@@ -10,6 +10,7 @@ the bar is not met yet (real ones) are in bench/motion_decimation.py's table.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from functools import cache
 
 import numpy as np
@@ -73,3 +74,41 @@ def test_flights_at_full_rate():
     assert len(full.events["takeoff_s"]) >= 1
     assert dec.events["takeoff_s"] == full.events["takeoff_s"]
     assert dec.events["landing_s"] == full.events["landing_s"]
+
+
+@pytest.mark.parametrize("kind", ["walk", "sts-normal"])
+def test_a_vibration_above_the_decimated_nyquist_does_not_fold_into_the_classes(kind):
+    """A 30 Hz vibration of both gyroscopes (1.5 rad/s on the shank): every 4th sample alone
+    would fold it to 2 Hz, into the gait and stillness bands (65-72 % agreement when this test
+    was written); the anti-aliasing low-pass keeps the decimated labels with the full-rate
+    classifier's on the same inputs."""
+    inputs, rate, _, _ = _pair(kind, "imu")
+    t = np.arange(inputs.n) / rate
+    vib = 1.5 * np.sin(2 * np.pi * 30.0 * t)[:, None] * np.array([1.0, 0.5, -0.5])
+    shaken = replace(
+        inputs,
+        gyro_a_rad_s=np.asarray(inputs.gyro_a_rad_s) + 0.7 * vib,
+        gyro_b_rad_s=np.asarray(inputs.gyro_b_rad_s) + vib,
+    )
+    full = classify_motion(shaken, rate)
+    dec = classify_motion_decimated(shaken, rate)
+    assert np.mean(dec.codes == full.codes) >= 0.97
+
+
+@pytest.mark.parametrize("kind", ["sts-normal", "squat-90"])
+def test_slow_samples_at_full_rate(kind):
+    """The timeline's slow samples (what the datum's standing evidence keeps) come back at the
+    input's rate, as the full-rate classifier's."""
+    _, _, full, dec = _pair(kind, "imu")
+    assert full.slow is not None and dec.slow is not None
+    assert dec.slow.shape == full.slow.shape
+    assert np.mean(dec.slow == full.slow) >= 0.97
+
+
+def test_missing_samples_stay_unknown():
+    inputs, rate, _, _ = _pair("walk", "imu")
+    g = np.array(inputs.gyro_b_rad_s, float)
+    g[500:540] = np.nan
+    dec = classify_motion_decimated(replace(inputs, gyro_b_rad_s=g), rate)
+    assert np.all(dec.codes[500:540] == 0)  # "unknown"
+    assert np.mean(dec.codes[:400] != 0) > 0.5
