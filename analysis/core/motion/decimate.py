@@ -171,6 +171,6 @@ def classify_motion_decimated(inputs: MotionInputs, rate_hz: float) -> MotionTim
         thigh_inclination_deg=spread(coarse.thigh_inclination_deg),
         shank_inclination_deg=spread(coarse.shank_inclination_deg),
         cadence_spm=None if coarse.cadence_spm is None else coarse.cadence_spm[nearest],
-        notes=coarse.notes + (f"classified at {rate / q:.4g} Hz (every {q}th sample)",),
+        notes=coarse.notes + (f"classified at {rate / q:.4g} Hz (decimated by {q}, anti-aliased)",),
         slow=None if coarse.slow is None else coarse.slow[nearest] & valid,
     )
