@@ -35,10 +35,11 @@ keeps only the output (time and angle, float64) and one label code a sample:
    classes of each piece with :data:`CONTEXT_S` of the neighbouring samples either side, kept
    for the piece's own samples. These day-long classes are only summarised (step 5; the sign
    and the datum read the windows' own full-rate classes, step 3), so they are computed at
-   about 30 Hz (:func:`analysis.core.motion.decimate.classify_motion_decimated`, the full-rate
-   rules on the anti-aliased, decimated signals): on the 1-h file of ``bench/long_recording.py`` 99.80 % of the
-   samples get the label of the full-rate classifier on the whole recording (99.999 % with the
-   full-rate classifier in the pieces).
+   50 Hz or more (:func:`analysis.core.motion.decimate.classify_motion_decimated`, the
+   full-rate rules on the anti-aliased, decimated signals): on the 1-h file of
+   ``bench/long_recording.py`` 99.91 % of the samples get the label of the full-rate classifier
+   on the whole recording (99.80 % at 30 Hz; 99.999 % with the full-rate classifier in the
+   pieces).
 5. **The timeline summary** (:func:`timeline_summary`): seconds and number of runs per label,
    and the runs of at least :data:`LISTED_MIN_S`, at most :data:`MAX_LISTED_WINDOWS` of them,
    so that a day's sidecar stays a few hundred kB.

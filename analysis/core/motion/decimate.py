@@ -3,15 +3,14 @@
 The classes live below a few hertz (:mod:`analysis.core.motion.features` low-passes every
 feature at 0.8-6 Hz before it thresholds it), so :func:`classify_motion_decimated` runs
 :func:`analysis.core.motion.classify.classify_motion` unchanged on the inputs decimated by
-``q`` to about :data:`CLASSIFY_RATE_HZ` (a recording at 128 Hz: 32 Hz), and returns a
+``q`` to at least :data:`CLASSIFY_RATE_HZ` (a recording at 100 or 128 Hz: by 2), and returns a
 :class:`~analysis.core.motion.classify.MotionTimeline` at the input's rate. The decimation is
 anti-aliased (:func:`scipy.signal.resample_poly`, a linear-phase FIR low-pass at the new
-Nyquist frequency): every ``q``-th sample alone folded a foot strike's or a vibration's content
-near 26-38 Hz into the 0-6 Hz features (tests/core/motion/test_decimate.py shakes both
-gyroscopes at 30 Hz: 65-72 % agreement picked, 98-99 % filtered; qmt's real knees 77.9 and
-85.9 % picked, 89.6 and 96.0 % filtered). Block means were tried first: their 6 % attenuation at
-the 6 Hz swing low-pass lost gait strides near the 2 rad/s swing threshold, and with them the
-long axes, on a cohort trial. Then:
+Nyquist frequency): every ``q``-th sample alone folds content near the decimated rate (a foot
+strike's, a strap's vibration) into the 0-6 Hz features (tests/core/motion/test_decimate.py
+shakes both gyroscopes 4 Hz below it: 63-73 % agreement picked, over 99 % filtered). Block means
+were tried first: their 6 % attenuation at the 6 Hz swing low-pass lost gait strides near the
+2 rad/s swing threshold, and with them the long axes, on a cohort trial. Then:
 
 * each sample takes the label of the nearest classified sample (a sample with a missing input is "unknown", as in the
   full-rate classifier); the windows are the runs of those labels, with the decimated
@@ -44,8 +43,12 @@ from analysis.core.motion.features import CODE, LABELS, flights, label_runs, uni
 
 __all__ = ["CLASSIFY_RATE_HZ", "decimation_factor", "classify_motion_decimated"]
 
-#: the lowest rate the classes are computed at (Hz): 5 x the highest feature low-pass (6 Hz)
-CLASSIFY_RATE_HZ = 30.0
+#: the lowest rate the classes are computed at (Hz), about 8 x the highest feature low-pass
+#: (6 Hz). 30 Hz (5 x; a 128-Hz recording decimated by 4, 100 Hz by 3) was tried first:
+#: bench/motion_decimation.py found labels down to 89.6 % of the full-rate classifier's and
+#: datums 0.96 deg apart on the real recordings, against 98.2 % and 0.27 deg at 50 Hz (by 2);
+#: a day's pieces then cost about 6 % more (the 24-h file: 14.4-15.5 s -> 15.6-16.3 s)
+CLASSIFY_RATE_HZ = 50.0
 
 
 def decimation_factor(rate_hz: float) -> int:

@@ -1,7 +1,7 @@
 """The decimated motion classifier (analysis.core.motion.decimate) against the full-rate one.
 
 The same synthetic motions and estimation as tests/core/motion/test_classify.py, at 128 Hz
-(the Opal's rate: every 4th sample classified): the labels must agree on >= 99 % of samples
+(the Opal's rate: decimated by 2): the labels must agree on >= 99 % of samples
 (issue 26's bar), the timeline must be at the input's rate, and the events a sign rule reads at
 a sample must be at full-rate samples (a mid-swing peak at the largest full-rate shank rate
 near it; take-off and landing as the full-rate classifier finds them). The recordings on which
@@ -32,22 +32,15 @@ def _pair(kind, path):
 
 
 def test_factor():
-    assert decimation_factor(128.0) == 4
-    assert decimation_factor(100.0) == 3
-    assert decimation_factor(40.0) == 1
+    assert decimation_factor(128.0) == 2
+    assert decimation_factor(100.0) == 2
+    assert decimation_factor(250.0) == 5
+    assert decimation_factor(60.0) == 1
 
 
 @pytest.mark.parametrize("path", ["markers", "imu"])
 @pytest.mark.parametrize("kind", ["sts-normal", "squat-90", "cmj", "run-3.5", "walk", "tug"])
-def test_labels_agree(kind, path, request):
-    if kind == "sts-normal":
-        # the classes' rules of 6e9cfe3 gave the sit-to-stand a standing window at each end of
-        # its quiet standing: 12 label changes in 21.6 s, whose boundaries the decimated
-        # classifier places within q samples (98.8 % agreement); its boundary refinement is
-        # issue 26's open work (the method still runs the full-rate classifier)
-        request.applymarker(
-            pytest.mark.xfail(reason="boundaries at the decimated rate", strict=True)
-        )
+def test_labels_agree(kind, path):
     inputs, rate, full, dec = _pair(kind, path)
     assert dec.codes.shape == full.codes.shape and dec.rate_hz == full.rate_hz
     assert np.mean(dec.codes == full.codes) >= 0.99
@@ -78,13 +71,14 @@ def test_flights_at_full_rate():
 
 @pytest.mark.parametrize("kind", ["walk", "sts-normal"])
 def test_a_vibration_above_the_decimated_nyquist_does_not_fold_into_the_classes(kind):
-    """A 30 Hz vibration of both gyroscopes (1.5 rad/s on the shank): every 4th sample alone
-    would fold it to 2 Hz, into the gait and stillness bands (65-72 % agreement when this test
-    was written); the anti-aliasing low-pass keeps the decimated labels with the full-rate
-    classifier's on the same inputs."""
+    """A vibration of both gyroscopes (1.5 rad/s on the shank) 4 Hz below the decimated rate:
+    every ``q``-th sample alone would fold it to 4 Hz, into the gait and stillness bands (63-73 %
+    agreement when this test was written); the anti-aliasing low-pass keeps the decimated labels
+    with the full-rate classifier's on the same inputs."""
     inputs, rate, _, _ = _pair(kind, "imu")
+    freq = rate / decimation_factor(rate) - 4.0
     t = np.arange(inputs.n) / rate
-    vib = 1.5 * np.sin(2 * np.pi * 30.0 * t)[:, None] * np.array([1.0, 0.5, -0.5])
+    vib = 1.5 * np.sin(2 * np.pi * freq * t)[:, None] * np.array([1.0, 0.5, -0.5])
     shaken = replace(
         inputs,
         gyro_a_rad_s=np.asarray(inputs.gyro_a_rad_s) + 0.7 * vib,
