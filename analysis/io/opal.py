@@ -185,9 +185,11 @@ def _read_ds(p: Path, f, key: str, ncols: int | None, kind: str) -> np.ndarray:
     obj = f[key]
     if not isinstance(obj, h5py.Dataset):
         raise InputError(where, "is not a dataset")
-    # a numeric float dataset is converted to float64 by HDF5 as it is read (exact, and no
-    # second full-length copy of a float32 file's samples); anything else is read as stored
-    convert = kind == "float" and np.issubdtype(obj.dtype, np.number)
+    # a real (float or integer) dataset is converted to float64 by HDF5 as it is read (as
+    # numpy's astype would, without a second full-length copy of a float32 file's samples);
+    # anything else is read as stored and checked by _as_kind
+    real = np.issubdtype(obj.dtype, np.floating) or np.issubdtype(obj.dtype, np.integer)
+    convert = kind == "float" and real
     try:
         arr = np.asarray(obj.astype(np.float64)[()] if convert else obj[()])
     except (OSError, RuntimeError, ValueError) as exc:
