@@ -97,6 +97,19 @@ def test_xsens_pair_and_opensense_folder(leg, tmp_path):
     assert meta2["inputs"]["sensors"]["shank"]["label"] == "tibia_r_imu"
 
 
+def _opal_walk(trs, path):
+    """The walking leg's two sensors as an Opal v5 file ("Right Thigh" ID 11, "Right Shank"
+    ID 12)."""
+    recs = {
+        lab: {
+            "sensor_id": sid, "time_us": (1_700_000_000_000_000 + np.round(tr.time_s * 1e6)).astype(np.uint64),
+            "acc_m_s2": tr.acc_m_s2, "gyro_rad_s": tr.gyro_rad_s, "mag_ut": tr.mag, "quat_wxyz": tr.quat_wxyz, "rate_hz": RATE_HZ,
+        }
+        for lab, sid, tr in (("Right Thigh", "11", trs["thigh"]), ("Right Shank", "12", trs["shank"]))
+    }  # fmt: skip
+    return write_opal(path, recs)
+
+
 def test_apdm_csv_and_opal_agree(leg, tmp_path):
     trs, theta = leg
     f = write(
@@ -105,14 +118,7 @@ def test_apdm_csv_and_opal_agree(leg, tmp_path):
     )
     df, meta = _run(["--imu", f, "--thigh", "RT", "--shank", "RS"], tmp_path / "a.csv")
     _agree(df, theta, meta)
-    recs = {
-        lab: {
-            "sensor_id": sid, "time_us": (1_700_000_000_000_000 + np.round(tr.time_s * 1e6)).astype(np.uint64),
-            "acc_m_s2": tr.acc_m_s2, "gyro_rad_s": tr.gyro_rad_s, "mag_ut": tr.mag, "quat_wxyz": tr.quat_wxyz, "rate_hz": RATE_HZ,
-        }
-        for lab, sid, tr in (("Right Thigh", "11", trs["thigh"]), ("Right Shank", "12", trs["shank"]))
-    }  # fmt: skip
-    h5 = write_opal(tmp_path / "walk.h5", recs)
+    h5 = _opal_walk(trs, tmp_path / "walk.h5")
     df2, meta2 = _run(["--imu", h5, "--thigh", "Right Thigh", "--shank", "12"], tmp_path / "b.csv")
     np.testing.assert_allclose(df2.flexion_deg, df.flexion_deg, atol=1e-5)
     assert meta2["inputs"]["format"] == "apdm-h5"
@@ -254,14 +260,7 @@ def test_an_opal_file_needs_no_marker_or_table_libraries(leg, tmp_path):
     (the BIDS, C3D, .mot and marker modules are imported on use: README Speed, issue 26),
     and still writes its CSV and sidecar."""
     trs, _ = leg
-    recs = {
-        lab: {
-            "sensor_id": sid, "time_us": (1_700_000_000_000_000 + np.round(tr.time_s * 1e6)).astype(np.uint64),
-            "acc_m_s2": tr.acc_m_s2, "gyro_rad_s": tr.gyro_rad_s, "mag_ut": tr.mag, "quat_wxyz": tr.quat_wxyz, "rate_hz": RATE_HZ,
-        }
-        for lab, sid, tr in (("Right Thigh", "11", trs["thigh"]), ("Right Shank", "12", trs["shank"]))
-    }  # fmt: skip
-    h5 = write_opal(tmp_path / "walk.h5", recs)
+    h5 = _opal_walk(trs, tmp_path / "walk.h5")
     out = tmp_path / "knee.csv"
     code = (
         "import sys\n"

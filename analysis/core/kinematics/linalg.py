@@ -20,6 +20,8 @@ __all__ = ["mv", "mtv", "gemv", "rowdot", "mtm", "row_norms", "finite_rows", "cr
 #: widest row summed column by column (NumPy sums fewer than 8 values in order; wider rows
 #: are left to it)
 _MAX_COLUMNS = 4
+#: widest row tested column by column (a wider one is left to NumPy's reduction)
+_MAX_FINITE_COLUMNS = 16
 
 
 def mv(d: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -77,7 +79,7 @@ def finite_rows(x: np.ndarray) -> np.ndarray:
     if x.ndim == 1:
         return np.isfinite(x)
     flat = x.reshape(x.shape[0], -1)
-    if not 1 <= flat.shape[1] <= 4 * _MAX_COLUMNS:
+    if not 1 <= flat.shape[1] <= _MAX_FINITE_COLUMNS:
         return np.isfinite(flat).all(axis=1)
     ok = np.isfinite(flat[:, 0])
     for j in range(1, flat.shape[1]):  # loop over (at most 15 more) columns
