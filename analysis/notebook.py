@@ -11,6 +11,11 @@ What this adds to plain ``papermill``:
   ``"001"`` for a string parameter);
 * the kernel is ``python3`` from this project's ``.venv`` (found through ``JUPYTER_PATH``,
   set by the Makefile), never a user-level kernel;
+* on POSIX the kernel talks over ZeroMQ's IPC transport, on sockets in a private temporary
+  folder removed afterwards, not over TCP: jupyter_client picks free TCP ports and closes
+  them before the kernel binds them, so two kernels starting at once (``make -j2``, the
+  tests' workers) can pick the same port, and one then dies before replying to
+  ``kernel_info`` ("Address already in use" in its ``.kernel.log``);
 * the executed notebook and its HTML are written to temporary names and moved into place
   only when the run succeeded, so an interrupted run never leaves a file that looks
   finished;
@@ -31,8 +36,10 @@ from __future__ import annotations
 import argparse
 import contextlib
 import os
+import shutil
 import signal
 import sys
+import tempfile
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -50,6 +57,7 @@ __all__ = [
     "notebook_parameters",
     "resolve_parameters",
     "kernel_environment",
+    "kernel_transport",
     "count_images",
     "run_notebook",
     "main",
@@ -182,17 +190,36 @@ def run_notebook(
             atomic_write_text(out.with_suffix(".html"), body)
 
 
+@contextlib.contextmanager
+def kernel_transport() -> Iterator[dict]:
+    """Configuration of the kernel's connection: IPC sockets in a fresh private folder on
+    POSIX (removed on leaving the block), jupyter_client's default TCP elsewhere.
+
+    Each kernel gets its own folder, so no two kernels can choose the same endpoint,
+    whatever else runs on the machine; see the module docstring for the TCP race.
+    """
+    if os.name != "posix":
+        yield {}
+        return
+    folder = tempfile.mkdtemp(prefix="kernel-")  # short: a socket path has ~100 bytes
+    try:
+        yield {"KernelManager": {"transport": "ipc", "ip": os.path.join(folder, "k")}}
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
 def _execute(notebook: str | Path, tmp: Path, parameters: dict, log: Path) -> None:
     """papermill on the project's kernel with the inline plot backend; the kernel's start-up
-    chatter on the OS-level stderr (e.g. ipykernel's "running over TCP") goes to ``log``."""
+    chatter on the OS-level stderr goes to ``log``."""
     import papermill as pm
+    from traitlets.config import Config
 
     sys.stderr.flush()
     saved = os.dup(2)
     fd = os.open(log, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
     os.dup2(fd, 2)
     try:
-        with kernel_environment(MPLBACKEND=INLINE_BACKEND):
+        with kernel_environment(MPLBACKEND=INLINE_BACKEND), kernel_transport() as transport:
             pm.execute_notebook(
                 str(notebook),
                 str(tmp),
@@ -200,6 +227,7 @@ def _execute(notebook: str | Path, tmp: Path, parameters: dict, log: Path) -> No
                 kernel_name="python3",
                 progress_bar=False,
                 cwd=os.getcwd(),
+                config=Config(transport),
             )
     finally:
         sys.stderr.flush()

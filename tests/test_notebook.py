@@ -25,13 +25,25 @@ ax.plot([0, 1, 2], [0, 1, 4], label="y = x^2")
 ax.legend()
 figures.save_figure(fig, f"{out_dir}/probe");
 """
+# what the kernel was told to connect over (printed into the executed notebook)
+TRANSPORT = """
+import json
+from ipykernel.connect import get_connection_info
+connection = json.loads(get_connection_info())
+print(connection["transport"], connection["ip"])
+"""
 
 
 def _probe_notebook(path):
     nb = nbformat.v4.new_notebook()
     params = nbformat.v4.new_code_cell('out_dir = "."\n')
     params.metadata["tags"] = ["parameters"]
-    nb.cells = [nbformat.v4.new_markdown_cell("# Probe"), params, nbformat.v4.new_code_cell(CODE)]
+    nb.cells = [
+        nbformat.v4.new_markdown_cell("# Probe"),
+        params,
+        nbformat.v4.new_code_cell(CODE),
+        nbformat.v4.new_code_cell(TRANSPORT),
+    ]
     nb.metadata["kernelspec"] = {
         "name": "python3",
         "display_name": "Python 3",
@@ -119,6 +131,18 @@ def test_one_progress_line_with_count(executed):
     assert lines[0].startswith("[1/3] [probe] ") and lines[0].endswith(
         f"-> {out.with_suffix('.html')}"
     )
+
+
+@pytest.mark.skipif(os.name != "posix", reason="IPC sockets are POSIX-only; TCP elsewhere")
+def test_the_kernel_talks_over_ipc_in_a_folder_removed_afterwards(executed):
+    # over TCP, two kernels starting at once can be handed the same free port by
+    # jupyter_client; one dies before replying to kernel_info (Address already in use)
+    _, out, _ = executed
+    nb = nbformat.read(out, as_version=4)
+    (printed,) = [o["text"] for o in nb.cells[-1].outputs if o.get("name") == "stdout"]
+    transport, ip = printed.split()
+    assert transport == "ipc"
+    assert not os.path.exists(os.path.dirname(ip))
 
 
 def test_kernel_environment_restores_the_caller_environment(monkeypatch):
