@@ -16,8 +16,11 @@ DOCTEST_MODULES = (
     "analysis.exports",
     "analysis.cli",
     "analysis.core.axis.pca",
+    "analysis.core.kinematics.filtering",
+    "analysis.core.kinematics.geometry",
     "analysis.core.kinematics.rotations",
     "analysis.core.kinematics.segments",
+    "analysis.core.kinematics.vertical",
     "analysis.core.options",
 )
 

@@ -60,7 +60,9 @@ from analysis.core.datum.resolve import (
     resolve_datums,
 )
 from analysis.core.flexion import FlexionResult, knee_flexion
+from analysis.core.kinematics.filtering import lowpassed_pair
 from analysis.core.kinematics.geometry import (
+    ACC_GEOMETRY_LOWPASS_HZ,
     SegmentGeometry,
     geometry_from_accelerometers,
     geometry_from_poses,
@@ -584,6 +586,12 @@ def flexion_from_imus(
     )
     geom = None  # an orientation-only table: the gait rules decide the sign (docs/sign-rule.md)
     if a.acc_m_s2 is not None and b.acc_m_s2 is not None:
+        # the geometry's gyroscope low-pass, made once: the motion classes reuse it when it is
+        # theirs (6 Hz both, docs/motion.md)
+        lp = lowpassed_pair(
+            segments.gyro_thigh_rad_s, segments.gyro_shank_rad_s, ACC_GEOMETRY_LOWPASS_HZ, rate
+        )
+        segments = replace(segments, gyro_lowpassed=lp)
         geom = geometry_from_accelerometers(segments)
         segments = replace(segments, geometry=geom)
     res, quality = _flexion(segments, options, where)

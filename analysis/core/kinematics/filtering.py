@@ -47,6 +47,7 @@ missing third marker cannot be reconstructed from the other two without extra as
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from functools import lru_cache
 from typing import TYPE_CHECKING
 
@@ -64,6 +65,8 @@ __all__ = [
     "butter_zero_phase_sos",
     "zero_phase_response",
     "lowpass_runs",
+    "LowpassedPair",
+    "lowpassed_pair",
     "filter_markers",
     "bridge_interior_gaps",
     "gap_runs",
@@ -162,6 +165,45 @@ def lowpass_runs(x: np.ndarray, sos: np.ndarray, min_run: int = 3) -> np.ndarray
         else:
             oflat[s : s + n] = sosfiltfilt(sos, seg, axis=0, padlen=min(default_pad, n - 1))
     return out
+
+
+@dataclass(frozen=True)
+class LowpassedPair:
+    """The thigh's and the shank's (N, ...) series low-passed alike by :func:`lowpassed_pair`,
+    made once for the steps that need the same low-pass of the same signals (the IMU path's
+    6-Hz gyroscopes: the accelerometer joint geometry and the motion classes' swing rate and
+    stillness, :mod:`analysis.core.estimate`).
+
+    cutoff_hz : the design cutoff (Hz), already limited to 0.4 of ``rate_hz``; rate_hz : the
+    sample rate (Hz); thigh, shank : the filtered series (NaN where a row of the input was).
+    """
+
+    cutoff_hz: float
+    rate_hz: float
+    thigh: np.ndarray
+    shank: np.ndarray
+
+    def is_lowpass(self, cutoff_hz: float, rate_hz: float) -> bool:
+        """Whether these are :func:`lowpassed_pair` at ``cutoff_hz`` and ``rate_hz`` (Hz).
+
+        >>> z = np.zeros((20, 3))
+        >>> lp = lowpassed_pair(z, z, 6.0, 100.0)
+        >>> lp.is_lowpass(6.0, 100.0), lp.is_lowpass(5.0, 100.0), lp.is_lowpass(6.0, 128.0)
+        (True, False, False)
+        """
+        cut = min(float(cutoff_hz), 0.4 * float(rate_hz))
+        return self.cutoff_hz == cut and self.rate_hz == float(rate_hz)
+
+
+def lowpassed_pair(thigh, shank, cutoff_hz: float, rate_hz: float) -> LowpassedPair:
+    """Both series through the zero-phase 2nd-order (per pass) Butterworth low-pass at
+    ``cutoff_hz`` (at most 0.4 of ``rate_hz``; :func:`butter_zero_phase_sos`), run by run of
+    finite rows (:func:`lowpass_runs`): the low-pass that the motion classes' features and the
+    accelerometer joint geometry apply (section 3.3 filter design; docs/motion.md)."""
+    rate = float(rate_hz)
+    cut = min(float(cutoff_hz), 0.4 * rate)
+    sos = butter_zero_phase_sos(cut, rate, order=2)
+    return LowpassedPair(cut, rate, lowpass_runs(thigh, sos), lowpass_runs(shank, sos))
 
 
 def filter_markers(

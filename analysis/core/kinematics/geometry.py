@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from analysis.core.kinematics.filtering import butter_zero_phase_sos, lowpass_runs
+from analysis.core.kinematics.filtering import butter_zero_phase_sos, lowpass_runs, lowpassed_pair
 from analysis.core.kinematics.linalg import gemv, mv
 from analysis.core.kinematics.rotations import skew
 from analysis.errors import AxisError
@@ -191,7 +191,8 @@ def geometry_from_accelerometers(
     :func:`geometry_from_poses`; ``u = -o`` (knee centre -> sensor), in metres.
 
     Real sensors: the four signals are first low-passed alike (zero phase, ``lowpass_hz``,
-    :data:`ACC_GEOMETRY_LOWPASS_HZ`; None: not filtered). Strap vibration and the soft-tissue
+    :data:`ACC_GEOMETRY_LOWPASS_HZ`; None: not filtered; the gyroscopes' low-pass is the
+    record's ``gyro_lowpassed`` when it is that one). Strap vibration and the soft-tissue
     ringing after heel strikes (10-25 Hz) are not rigid-body motion of the segment, and
     differentiating the gyroscope amplifies them and the sensor noise by ``2 pi f``; the
     segment motion of walking and sit-to-stand lies below ~5 Hz. On the synthetic cohort's
@@ -218,10 +219,12 @@ def geometry_from_accelerometers(
     gyro_a_rad_s, gyro_b_rad_s = s.gyro_thigh_rad_s, s.gyro_shank_rad_s
     dt = 1.0 / float(rate_hz)
     if lowpass_hz is not None:
+        lp = s.gyro_lowpassed
+        if lp is None or not lp.is_lowpass(lowpass_hz, rate_hz):
+            lp = lowpassed_pair(gyro_a_rad_s, gyro_b_rad_s, lowpass_hz, rate_hz)
+        gyro_a_rad_s, gyro_b_rad_s = lp.thigh, lp.shank
         sos = butter_zero_phase_sos(min(float(lowpass_hz), 0.4 * float(rate_hz)), rate_hz, 2)
-        gyro_a_rad_s, gyro_b_rad_s, acc_a_m_s2, acc_b_m_s2 = (
-            lowpass_runs(x, sos) for x in (gyro_a_rad_s, gyro_b_rad_s, acc_a_m_s2, acc_b_m_s2)
-        )
+        acc_a_m_s2, acc_b_m_s2 = (lowpass_runs(x, sos) for x in (acc_a_m_s2, acc_b_m_s2))
     rows = fit_rows(np.shape(gyro_a_rad_s)[0], ACC_GEOMETRY_MAX_SAMPLES)
     pick = slice(None) if rows is None else rows
     mats = []

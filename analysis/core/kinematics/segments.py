@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from analysis.core.kinematics.filtering import LowpassedPair
 from analysis.core.kinematics.geometry import SegmentGeometry
 from analysis.core.kinematics.rotations import quat_wxyz_to_matrix
 
@@ -43,6 +44,10 @@ class PairedSegments:
     up_g : (3,) the vertical of G (lab vertical for marker triads, Earth Z for IMUs).
     q_thigh_wxyz, q_shank_wxyz : (N, 4) the scalar-first quaternions of ``d_g_a``/``d_g_b``
         when the caller has them (the Seel estimator reads them), else None.
+    gyro_lowpassed : the two gyroscopes low-passed once
+        (:func:`analysis.core.kinematics.filtering.lowpassed_pair` of ``gyro_thigh_rad_s`` and
+        ``gyro_shank_rad_s``), which the steps that need that low-pass reuse, or None (each
+        step filters for itself).
 
     Shapes are checked when the record is built (ValueError).
 
@@ -68,6 +73,7 @@ class PairedSegments:
     up_g: tuple[float, float, float] | np.ndarray = (0.0, 0.0, 1.0)
     q_thigh_wxyz: np.ndarray | None = None
     q_shank_wxyz: np.ndarray | None = None
+    gyro_lowpassed: LowpassedPair | None = None
 
     def __post_init__(self) -> None:
         w_a = _rows(self.gyro_thigh_rad_s, 3, "gyro_thigh_rad_s", None)
@@ -88,6 +94,12 @@ class PairedSegments:
         ):
             if getattr(self, name) is not None:
                 set_(self, name, _rows(getattr(self, name), width, name, n))
+        lp = self.gyro_lowpassed
+        if lp is not None and (np.shape(lp.thigh) != (n, 3) or np.shape(lp.shank) != (n, 3)):
+            raise ValueError(
+                f"gyro_lowpassed must be two ({n}, 3) series; got "
+                f"{np.shape(lp.thigh)}, {np.shape(lp.shank)}"
+            )
 
     @classmethod
     def from_quaternions(

@@ -133,6 +133,17 @@ def _axis_name(up: np.ndarray) -> str:
     return f"lab {'+' if up[k] > 0 else '-'}{'XYZ'[k]}"
 
 
+def _moving_mean_rows(x: np.ndarray, size: int) -> np.ndarray:
+    """``uniform_filter1d(x, size, axis=0, mode="nearest")`` of an (N, k) array, bit for bit,
+    run on its contiguous transpose (each column one contiguous line: ~2x faster for N >> k).
+
+    >>> x = np.random.default_rng(0).normal(size=(50, 3))
+    >>> np.array_equal(_moving_mean_rows(x, 7), uniform_filter1d(x, 7, axis=0, mode="nearest"))
+    True
+    """
+    return uniform_filter1d(np.ascontiguousarray(x.T), size, axis=1, mode="nearest").T
+
+
 def _window_tilt_spread_deg(up: np.ndarray, rate_hz: float) -> np.ndarray:
     """RMS angular deviation (deg) of unit vectors from their mean over a centred
     :data:`QUIET_WINDOW_S` window, after a :data:`QUIET_SMOOTH_S` moving average (so that
@@ -141,9 +152,9 @@ def _window_tilt_spread_deg(up: np.ndarray, rate_hz: float) -> np.ndarray:
     ok = finite_rows(up)
     u = np.where(ok[:, None], up, 0.0)
     sm = max(1, int(round(QUIET_SMOOTH_S * float(rate_hz))))
-    u = unit_rows(uniform_filter1d(u, sm, axis=0, mode="nearest"))
+    u = unit_rows(_moving_mean_rows(u, sm))
     win = _window(rate_hz)
-    m = uniform_filter1d(np.nan_to_num(u), win, axis=0, mode="nearest")
+    m = _moving_mean_rows(np.nan_to_num(u), win)
     frac = uniform_filter1d(ok.astype(float), win + sm, mode="nearest")
     r = row_norms(m)
     spread = np.degrees(np.sqrt(np.clip(2.0 * (1.0 - r), 0.0, None)))

@@ -185,6 +185,7 @@ def motion_inputs_from_orientations(
         acc_b_m_s2=None if acc_b_m_s2 is None else np.asarray(acc_b_m_s2, float),
         u_a=None if u_a is None else np.asarray(u_a, float),
         u_b=None if u_b is None else np.asarray(u_b, float),
+        gyro_lowpassed=segments.gyro_lowpassed,
     )
 
 

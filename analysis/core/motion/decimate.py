@@ -91,6 +91,7 @@ def _decimated(inputs: MotionInputs, q: int) -> MotionInputs:
         theta_deg=_picked(unwrapped(inputs.theta_deg), q),
         acc_a_m_s2=_picked(inputs.acc_a_m_s2, q),
         acc_b_m_s2=_picked(inputs.acc_b_m_s2, q),
+        gyro_lowpassed=None,  # the full rate's: the decimated features filter their own
     )
 
 

@@ -18,7 +18,7 @@ import numpy as np
 from scipy.ndimage import maximum_filter1d, minimum_filter1d, uniform_filter1d
 from scipy.signal import find_peaks
 
-from analysis.core.kinematics.filtering import butter_zero_phase_sos, lowpass_runs
+from analysis.core.kinematics.filtering import LowpassedPair, butter_zero_phase_sos, lowpass_runs
 from analysis.core.kinematics.linalg import row_norms
 from analysis.core.kinematics.vertical import (
     G_M_S2,
@@ -275,6 +275,9 @@ class MotionInputs:
     theta_deg : (N,) eq.-3 angle, any sign and datum (only its excursions and rates are used).
     acc_a_m_s2, acc_b_m_s2 : (N, 3) specific force, body frame, or None (no jumps then).
     u_a, u_b : (3,) knee centre -> sensor vectors (any length unit), or None.
+    gyro_lowpassed : ``gyro_a_rad_s`` and ``gyro_b_rad_s`` low-passed already by the caller
+        (:class:`analysis.core.kinematics.filtering.LowpassedPair`), reused when it is the
+        features' :data:`SWING_LOWPASS_HZ` low-pass, or None.
     NaN samples are allowed (they are "unknown").
     """
 
@@ -289,9 +292,13 @@ class MotionInputs:
     acc_b_m_s2: np.ndarray | None = None
     u_a: np.ndarray | None = None
     u_b: np.ndarray | None = None
+    gyro_lowpassed: LowpassedPair | None = None
 
     def __post_init__(self):
         n = np.shape(self.theta_deg)[0] if np.ndim(self.theta_deg) == 1 else -1
+        lp = self.gyro_lowpassed
+        if lp is not None and (np.shape(lp.thigh) != (n, 3) or np.shape(lp.shank) != (n, 3)):
+            raise ValueError(f"MotionInputs.gyro_lowpassed: not two ({n}, 3) series")
         rows = ("gyro_a_rad_s", "gyro_b_rad_s", "up_a", "up_b", "acc_a_m_s2", "acc_b_m_s2")
         for name in rows:
             v = getattr(self, name)
@@ -843,7 +850,11 @@ def stillness(
 
 def lowpassed_gyros(inputs: MotionInputs, rate_hz: float) -> tuple[np.ndarray, np.ndarray]:
     """Both segments' angular velocities (rad/s, (N, 3)) low-passed at the gait rules'
-    :data:`SWING_LOWPASS_HZ` (what :func:`stillness` and :func:`swing_rate` read)."""
+    :data:`SWING_LOWPASS_HZ` (what :func:`stillness` and :func:`swing_rate` read): the
+    inputs' ``gyro_lowpassed`` when it is that low-pass, else made here."""
+    lp = inputs.gyro_lowpassed
+    if lp is not None and lp.is_lowpass(SWING_LOWPASS_HZ, rate_hz):
+        return lp.thigh, lp.shank
     return tuple(
         lowpass(np.asarray(g, float), SWING_LOWPASS_HZ, rate_hz)
         for g in (inputs.gyro_a_rad_s, inputs.gyro_b_rad_s)

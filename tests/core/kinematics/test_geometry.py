@@ -46,6 +46,21 @@ def _theta0_error(h, geom):
     return float((e + 180) % 360 - 180)
 
 
+def _vibrating_tug():
+    """A TUG leg at 128 Hz with housing vibration, and its PairedSegments (accelerometers)."""
+    h = _vibrate(make_leg("tug", "anterior-both", seed=2, rate_hz=128.0), 128.0)
+    seg = PairedSegments(
+        h["d_g_a"],
+        h["d_g_b"],
+        h["gyro_a"],
+        h["gyro_b"],
+        rate_hz=128.0,
+        acc_thigh_m_s2=h["acc_a"],
+        acc_shank_m_s2=h["acc_b"],
+    )
+    return h, seg
+
+
 @pytest.mark.parametrize("rate_hz", [64.0, 128.0, 200.0])
 def test_accelerometer_joint_position_low_pass_against_vibration(rate_hz):
     h = make_leg("tug", "anterior-both", seed=2, rate_hz=rate_hz)
@@ -97,16 +112,7 @@ def test_a_long_recording_is_fitted_on_evenly_spread_samples(monkeypatch):
     still every sample): the same knee centre within a few millimetres and the same
     straight-leg angle within a degree as the fit on every sample; at or below it, every
     sample, bit for bit as before."""
-    h = _vibrate(make_leg("tug", "anterior-both", seed=2, rate_hz=128.0), 128.0)
-    seg = PairedSegments(
-        h["d_g_a"],
-        h["d_g_b"],
-        h["gyro_a"],
-        h["gyro_b"],
-        rate_hz=128.0,
-        acc_thigh_m_s2=h["acc_a"],
-        acc_shank_m_s2=h["acc_b"],
-    )
+    h, seg = _vibrating_tug()
     n = h["gyro_a"].shape[0]
     whole = geometry_from_accelerometers(seg)
     assert whole.n_used == n
@@ -127,3 +133,28 @@ def test_fit_rows_spans_the_recording():
     assert rows.shape == (32_768,) and rows[0] == 0 and rows[-1] == 1_000_002
     assert np.all(np.diff(rows) > 0)
     assert geometry.fit_rows(32_768, 32_768) is None
+
+
+def test_a_given_gyroscope_low_pass_is_used_only_when_it_is_the_geometry_s():
+    """The record's ``gyro_lowpassed`` (what flexion_from_imus makes once for the geometry and
+    the motion classes): at the geometry's cut-off the same vectors bit for bit as filtering
+    here, and it is really read (a pair labelled 6 Hz but holding other signals moves the
+    result); at another cut-off it is ignored."""
+    from dataclasses import replace
+
+    from analysis.core.kinematics.filtering import LowpassedPair, lowpassed_pair
+
+    h, seg = _vibrating_tug()
+    own = geometry_from_accelerometers(seg)
+    lp = lowpassed_pair(h["gyro_a"], h["gyro_b"], geometry.ACC_GEOMETRY_LOWPASS_HZ, 128.0)
+    given = geometry_from_accelerometers(replace(seg, gyro_lowpassed=lp))
+    assert np.array_equal(given.u_a, own.u_a) and np.array_equal(given.u_b, own.u_b)
+    fake = LowpassedPair(lp.cutoff_hz, lp.rate_hz, lp.thigh * 0.5, lp.shank * 0.5)
+    assert not np.array_equal(
+        geometry_from_accelerometers(replace(seg, gyro_lowpassed=fake)).u_a, own.u_a
+    )
+    other = lowpassed_pair(h["gyro_a"], h["gyro_b"], 2.0, 128.0)
+    ignored = geometry_from_accelerometers(replace(seg, gyro_lowpassed=other))
+    assert np.array_equal(ignored.u_a, own.u_a) and np.array_equal(ignored.u_b, own.u_b)
+    with pytest.raises(ValueError, match="gyro_lowpassed"):
+        replace(seg, gyro_lowpassed=LowpassedPair(6.0, 128.0, lp.thigh[1:], lp.shank[1:]))
