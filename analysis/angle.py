@@ -61,6 +61,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "prepared_triads",
+    "shared_markers",
     "angle_from_markers",
     "angle_from_marker_data",
     "angle_from_imu",
@@ -102,10 +103,27 @@ def prepared_triads(
         gap_frames = int(round(MAX_GAP_FILL_S * md.rate_hz))
         pts, _ = ingest_markers(md, {"lowpass_hz": lowpass_hz, "gap_fill_max_frames": gap_frames})
     # exact label, else ignoring surrounding spaces, else a unique "<prefix>:<label>"
-    # (MarkerData.resolve_label); a marker requested twice is an error
-    names = md.resolve_labels(list(thigh) + list(shank))
+    # (MarkerData.resolve_label); a marker twice in one triad is an error, a marker in both
+    # triads is allowed (shared_markers)
+    names = md.resolve_labels(list(thigh)) + md.resolve_labels(list(shank))
     cols = [md.labels.index(lab) for lab in names]
     return [pts[:, i, :] for i in cols[:3]], [pts[:, i, :] for i in cols[3:]]
+
+
+def shared_markers(md: MarkerData, thigh: Sequence[str], shank: Sequence[str]) -> list[str]:
+    """The file's labels of the markers that are in both triads (e.g. a knee marker used for
+    both segments, as marker sets without clusters invite), in the thigh triad's order."""
+    on_shank = set(md.resolve_labels(list(shank)))
+    return [lab for lab in md.resolve_labels(list(thigh)) if lab in on_shank]
+
+
+def _shared_warning(shared: list[str]) -> str:
+    names = ", ".join(repr(s) for s in shared)
+    return (
+        f"marker {names} is in both triads: it cannot be rigid with both segments, so one "
+        "virtual IMU turns partly with the other segment and the angle is approximate "
+        "(README, The command-line tool)"
+    )
 
 
 def angle_from_marker_data(
@@ -157,6 +175,9 @@ def angle_from_marker_data(
         "datum": _datum_info(est),
         "method_options": {"axis": est.axis_method, "axis_quality": est.axis_quality},
     }
+    shared = shared_markers(md, thigh, shank)
+    if shared:
+        info["method_options"]["warnings"] = [_shared_warning(shared)]
     return time_s, est.result, info
 
 

@@ -110,6 +110,9 @@ def _triad_labels(text: str, option: str) -> list[str]:
     labels = [s.strip() for s in text.split(",")]
     if len(labels) != 3 or not all(labels):
         raise InputError(option, f"expected three comma-separated marker labels, got {text!r}")
+    dup = sorted({lab for lab in labels if labels.count(lab) > 1})
+    if dup:  # a triad of two markers has no orientation
+        raise InputError(option, f"marker {dup[0]!r} twice in one triad")
     return labels
 
 
@@ -338,11 +341,10 @@ def _inputs(args: argparse.Namespace) -> str:
 
 
 def _triads(args: argparse.Namespace) -> tuple[list[str], list[str]]:
+    # a marker in both triads (a shared knee marker) is allowed, with a warning
+    # (analysis.angle.shared_markers)
     thigh = _triad_labels(args.thigh, "--thigh")
     shank = _triad_labels(args.shank, "--shank")
-    dup = sorted({lab for lab in thigh + shank if (thigh + shank).count(lab) > 1})
-    if dup:
-        raise InputError("--thigh/--shank", f"marker {dup[0]!r} requested twice")
     if not args.lowpass_hz >= 0:
         raise InputError("--lowpass-hz", f"must be >= 0, got {args.lowpass_hz}")
     return thigh, shank

@@ -209,6 +209,16 @@ def test_bad_triad_spec(trc_file, tmp_path):
     _assert_bad(proc, "--thigh")
 
 
+def test_a_marker_twice_in_one_triad_is_refused(trc_file, tmp_path):
+    # (a marker in both triads is allowed: tests/test_realdata_cli.py, a shared knee marker)
+    path, _ = trc_file
+    proc = run_cli(
+        "angle", "--markers", path, "--thigh", "T1,T2,T1", "--shank", "S1,S2,S3",
+        "--out", tmp_path / "o.csv",
+    )  # fmt: skip
+    _assert_bad(proc, "--thigh", "'T1' twice in one triad")
+
+
 def test_too_few_usable_frames(tmp_path):
     pts, _ = synthetic_leg()
     pts[15:, 0] = np.nan

@@ -40,6 +40,42 @@ def _read_sto(path: Path) -> pd.DataFrame:
     return pd.read_csv(path, sep="\t", skiprows=end + 1)
 
 
+#: marker sets without clusters invite a knee marker in both triads
+SHARED_KNEE = {
+    "r": ("R.TH1,R.TH2,R.Knee", "R.Knee,R.SH1,R.SH2"),
+    "l": ("L.TH1,L.TH2,L.Knee", "L.Knee,L.SH1,L.SH2"),
+}
+
+
+@pytest.mark.parametrize("leg", ["r", "l"])
+def test_a_knee_marker_in_both_triads_runs_with_a_warning(leg, tmp_path):
+    if not DATA.is_dir():
+        pytest.skip(f"real data folder absent: {DATA}")
+    thigh, shank = SHARED_KNEE[leg]
+    out = tmp_path / f"knee_{leg}.csv"
+    proc = subprocess.run(
+        [sys.executable, "-m", "analysis", "angle", "--markers", str(DATA / "markers_walk.trc"),
+         "--thigh", thigh, "--shank", shank, "--out", str(out)],
+        capture_output=True, text=True, cwd=REPO, timeout=300,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    knee = f"{leg.upper()}.Knee"
+    assert f"warning: {DATA / 'markers_walk.trc'}: marker '{knee}' is in both triads" in proc.stderr
+    meta = json.loads(out.with_suffix(".json").read_text())
+    assert any("in both triads" in w for w in meta["method_options"]["warnings"])
+    est = pd.read_csv(out)
+    ref = _read_sto(DATA / "coordinates.sto")
+    col = f"/jointset/walker_knee_{leg}/knee_angle_{leg}/value"
+    t = est["time_s"].to_numpy()
+    inside = (t >= ref["time"].min()) & (t <= ref["time"].max())
+    ref_deg = np.degrees(np.interp(t[inside], ref["time"], ref[col]))
+    r = rmse(ref_deg, est["flexion_deg"].to_numpy()[inside])
+    corr = np.corrcoef(ref_deg, est["flexion_deg"].to_numpy()[inside])[0, 1]
+    print(f"\n{leg} ({thigh} / {shank}): zero-mean RMSE {r.zero_mean:.2f} deg, corr {corr:.3f}")
+    assert corr > 0.95  # the sign
+    assert r.zero_mean <= 6.0  # approximate: the two cluster triads give 2.3-3.3 (above)
+
+
 @pytest.mark.parametrize("leg", ["r", "l", "l-alt"])
 def test_realdata_walk_zero_mean_rmse(leg, tmp_path):
     if not DATA.is_dir():
