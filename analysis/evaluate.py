@@ -16,19 +16,26 @@ trial, made by :mod:`analysis.opensim.annotation` from the IK, in
 and against the IK's knee angle: the sign, zero-mean and absolute RMSE, the datum's rule,
 stated uncertainty and error, and the motion classes' agreement with the annotation
 (:func:`label_agreement`).
+
+``data/realdata/other_triads.csv`` (:data:`OTHER_TRIADS_CSV`) lists the same leg-trials with
+other triads of the same clusters (other markers, or the same markers in another order: another
+sensor frame, origin and position on the segment), so that no rule rests on the one triad per
+leg that the first table uses.
 """
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from analysis.angle import angle_from_markers, prepared_triads
+from analysis.angle import angle_from_marker_data, angle_from_markers, prepared_triads
 from analysis.core.estimate import flexion_from_imus
 from analysis.core.kinematics.filtering import PAPER_LOWPASS_HZ
-from analysis.core.motion.features import LABELS
+from analysis.core.kinematics.rotations import wrap_deg
+from analysis.core.motion.features import LABELS, unwrapped
 from analysis.core.options import MethodOptions
 from analysis.core.sensors.simimu import simulated_imu, virtual_imu
 from analysis.io.markers import read_markers
@@ -42,6 +49,7 @@ from analysis.opensim.annotation import (
 
 __all__ = [
     "LEG_TRIALS_CSV",
+    "OTHER_TRIADS_CSV",
     "ANNOTATION_CSV",
     "CLASS_TO_ANNOTATION",
     "BOUNDARY_S",
@@ -51,9 +59,16 @@ __all__ = [
     "annotation_codes",
     "label_agreement",
     "evaluate_leg_trial",
+    "virtual_imus",
+    "CYCLES",
+    "single_cycles",
+    "cropped",
 ]
 
 LEG_TRIALS_CSV = Path("data/realdata/leg_trials.csv")
+#: the same leg-trials with three other triads per leg of expert 1 and two reorderings per
+#: leg of the run (module docstring); the same columns
+OTHER_TRIADS_CSV = Path("data/realdata/other_triads.csv")
 ANNOTATION_CSV = Path("data/realdata/annotation.csv")
 #: the files' stated upward axis (OpenSim: Y up; the folder's README)
 OPENSIM_UP = (0.0, 1.0, 0.0)
@@ -74,6 +89,40 @@ CLASS_TO_ANNOTATION = {
 #: samples this close (s) to a change of the annotation's label are not scored: where one
 #: motion ends and the next begins is a matter of definition within about this much
 BOUNDARY_S = 0.15
+
+
+#: one cycle of a task, as three consecutive annotation windows: a single rise, a single sit,
+#: a single squat (what a lab that records one repetition per file shares)
+CYCLES = (
+    ("sitting", "rising", "standing"),
+    ("standing", "lowering", "sitting"),
+    ("standing", "squatting", "standing"),
+)
+
+
+def single_cycles(windows: pd.DataFrame) -> list[tuple[str, float, float]]:
+    """Every single cycle of :data:`CYCLES` in one trial's annotation ``windows``
+    (:func:`annotation_table` rows, in time order): ``(name, start_s, end_s)``, from the start
+    of the first window to the end of the third."""
+    lab = windows["label"].tolist()
+    a, b = windows["start_s"].tolist(), windows["end_s"].tolist()
+    return [
+        ("-".join(lab[k : k + 3]), float(a[k]), float(b[k + 2]))
+        for k in range(len(lab) - 2)
+        if tuple(lab[k : k + 3]) in CYCLES
+    ]
+
+
+def cropped(start_s: float, end_s: float):
+    """A markers transform: the frames from ``start_s`` to ``end_s`` (s, the file's clock),
+    with their own start time, as a file of that one cycle would be."""
+
+    def transform(md):
+        rate, t0 = float(md.rate_hz), float(getattr(md, "start_time_s", 0.0))
+        i0, i1 = int(round((start_s - t0) * rate)), int(round((end_s - t0) * rate))
+        return replace(md, points_mm=md.points_mm[i0:i1], start_time_s=t0 + i0 / rate)
+
+    return transform
 
 
 def read_leg_trials(path: str | Path) -> pd.DataFrame:
@@ -138,41 +187,71 @@ def _reference_on(mot: pd.DataFrame, column: str, time_s: np.ndarray) -> np.ndar
     return x
 
 
-def _imu_path(md, thigh, shank, options: MethodOptions):
-    tri_t, tri_s = prepared_triads(md, thigh, shank, PAPER_LOWPASS_HZ)
+def virtual_imus(md, triads) -> list:
+    """The thigh's and the shank's triads (``(thigh, shank)``, three (N, 3) trajectories each,
+    mm: :func:`analysis.angle.prepared_triads` of ``md``, a
+    :class:`~analysis.io.markers.MarkerData`) as virtual IMUs (module docstring)."""
     start = float(getattr(md, "start_time_s", 0.0))
-    imus = [
-        virtual_imu(simulated_imu(*tri, float(md.rate_hz)), OPENSIM_UP, start)
-        for tri in (tri_t, tri_s)
+    return [
+        virtual_imu(simulated_imu(*tri, float(md.rate_hz)), OPENSIM_UP, start) for tri in triads
     ]
+
+
+def _imu_path(md, thigh, shank, options: MethodOptions, imu_transform=None):
+    imus = virtual_imus(md, prepared_triads(md, thigh, shank, PAPER_LOWPASS_HZ))
+    if imu_transform is not None:
+        imus = [imu_transform(s, k) for k, s in enumerate(imus)]
     est = flexion_from_imus(imus[0], imus[1], options, where=str(md.source))
     return est.time_s, est.result, est.datum
 
 
 def evaluate_leg_trial(
-    shared_root: str | Path, row, path: str, windows: pd.DataFrame | None = None
+    shared_root: str | Path,
+    row,
+    path: str,
+    windows: pd.DataFrame | None = None,
+    *,
+    markers_transform=None,
+    imu_transform=None,
 ) -> dict:
     """One leg-trial (a row of :func:`read_leg_trials`) on ``path`` ("markers" or "imu") with
     the default options: the record of the module docstring (one flat dict). ``windows``:
-    the trial's annotation (:func:`annotation_table` rows), for the label agreement."""
+    the trial's annotation (:func:`annotation_table` rows), for the label agreement.
+
+    For robustness checks (``bench/realdata_robustness.py``): ``markers_transform`` maps the
+    file's ``MarkerData`` before the triads are taken, on either path (e.g. a resampling, a
+    crop to one cycle); ``imu_transform(series, k)``, IMU path only, each virtual IMU (k = 0
+    thigh, 1 shank; e.g. sensor noise); None = as read.
+
+    The sign is right when the unwrapped estimate correlates positively with the IK, and the
+    errors are wrapped to (-180, 180] deg: an output that wraps at +-180 deg (a datum far off,
+    stated so) is not counted as a sign error."""
     folder = Path(shared_root) / row.folder
     trc = folder / f"{row.trial}.trc"
     thigh, shank = row.thigh.split(), row.shank.split()
     options = MethodOptions()
+    if path == "markers" and imu_transform is not None:
+        raise ValueError("imu_transform applies to the IMU path only")
     if path == "markers":
-        time_s, res, info = angle_from_markers(trc, thigh, shank, options)
+        if markers_transform is None:  # the file, as a user runs it
+            time_s, res, info = angle_from_markers(trc, thigh, shank, options)
+        else:
+            md = markers_transform(read_markers(trc))
+            time_s, res, info = angle_from_marker_data(md, thigh, shank, options, source=str(trc))
         datum = info["datum"]
         rule, unc, conf = datum["rule"], datum["uncertainty_deg"], datum["confident"]
     elif path == "imu":
-        time_s, res, d = _imu_path(read_markers(trc), thigh, shank, options)
+        md = read_markers(trc)
+        md = md if markers_transform is None else markers_transform(md)
+        time_s, res, d = _imu_path(md, thigh, shank, options, imu_transform)
         rule, unc, conf = d.rule, d.uncertainty_deg, d.confident
     else:
         raise ValueError(f"path must be 'markers' or 'imu', got {path!r}")
     mot, _ = read_mot(folder / f"{row.trial}.mot")
     ref = _reference_on(mot, f"knee_angle_{row.leg}", time_s)
-    est = np.asarray(res.flexion_deg, float)
+    est = unwrapped(np.asarray(res.flexion_deg, float))
     ok = np.isfinite(est) & np.isfinite(ref)
-    err = est[ok] - ref[ok]
+    err = wrap_deg(est[ok] - ref[ok])
     bias = float(err.mean())
     out = {
         "folder": row.folder,

@@ -9,7 +9,9 @@ user gives it to ``angle --markers``; ``imu``: its triads as virtual IMUs throug
 zero-mean and absolute RMSE, the datum's rule, stated uncertainty (one sigma), confidence and
 error, and the motion classes' agreement with the annotation (``analysis/evaluate.py``). Written
 as ``<out>.csv`` and ``<out>.md``; the last lines count what the bounds of
-``tests/test_realdata_motion.py`` count. ``--annotate`` rewrites the committed reference
+``tests/test_realdata_motion.py`` count. The same for the other triads of the same clusters
+(``data/realdata/other_triads.csv``, thigh and shank markers in two more columns), written
+as ``<out>_other_triads.csv`` and ``.md``. ``--annotate`` rewrites the committed reference
 timeline from the ``.mot`` files (``analysis/opensim/annotation.py``). Not a published
 table: a clone without ``../shared`` cannot rebuild it.
 """
@@ -31,6 +33,7 @@ from analysis.errors import InputError, exit_status  # noqa: E402
 from analysis.evaluate import (  # noqa: E402
     ANNOTATION_CSV,
     LEG_TRIALS_CSV,
+    OTHER_TRIADS_CSV,
     annotation_table,
     evaluate_leg_trial,
     read_leg_trials,
@@ -44,18 +47,33 @@ COLUMNS = [
 ]  # fmt: skip
 
 
-def evaluate_all(shared: Path, trials: pd.DataFrame, windows: pd.DataFrame) -> pd.DataFrame:
+def evaluate_all(
+    shared: Path,
+    trials: pd.DataFrame,
+    windows: pd.DataFrame,
+    paths=("markers", "imu"),
+    **transforms,
+) -> pd.DataFrame:
+    """One record per leg-trial of ``trials`` and path (:func:`evaluate_record`; ``transforms``,
+    ``evaluate_leg_trial``'s ``markers_transform`` / ``imu_transform``, as
+    bench/realdata_robustness.py passes them)."""
     rows = []
     for row in trials.itertuples(index=False):
         w = windows[(windows.folder == row.folder) & (windows.trial == row.trial)]
-        for path in ("markers", "imu"):
-            try:
-                rec = evaluate_leg_trial(shared, row, path, w)
-            except InputError as exc:  # recorded, never silent
-                rec = {"trial": row.trial, "leg": row.leg, "path": path, "motion": f"error: {exc}"}
-            rec.pop("label_confusion", None)
-            rows.append(rec)
+        rows.extend(evaluate_record(shared, row, path, w, **transforms) for path in paths)
     return pd.DataFrame(rows)
+
+
+def evaluate_record(shared: Path, row, path: str, w: pd.DataFrame, **transforms) -> dict:
+    """``evaluate_leg_trial`` as one table row: an input error recorded in the row (never
+    silent), the confusion matrix left out, the triads' markers added."""
+    try:
+        rec = evaluate_leg_trial(shared, row, path, w, **transforms)
+    except InputError as exc:
+        rec = {"trial": row.trial, "leg": row.leg, "path": path, "motion": f"error: {exc}"}
+    rec.pop("label_confusion", None)
+    rec["thigh"], rec["shank"] = row.thigh, row.shank
+    return rec
 
 
 def summary(df: pd.DataFrame) -> list[str]:
@@ -91,19 +109,28 @@ def main(argv: list[str] | None = None) -> int:
             print(f"wrote {ANNOTATION_CSV}: {len(table)} windows")
             return
         windows = pd.read_csv(ROOT / ANNOTATION_CSV)
-        df = evaluate_all(args.shared, trials, windows)
         args.out.parent.mkdir(parents=True, exist_ok=True)
-        lines = summary(df)
-        write_table(df, args.out, float_format="%.4f")
-        with open(args.out.with_suffix(".md"), "a", encoding="utf-8") as f:
-            f.write("\n" + "\n".join(f"- {ln}" for ln in lines) + "\n")
-        with pd.option_context("display.width", 250, "display.max_columns", 30):
-            print(
-                df[[c for c in COLUMNS if c in df and c != "motion"]]
-                .round(2)
-                .to_string(index=False)
-            )
-        print("\n".join(lines))
+        for table, out in (
+            (trials, args.out),
+            (
+                read_leg_trials(ROOT / OTHER_TRIADS_CSV),
+                args.out.with_name(args.out.name + "_other_triads"),
+            ),
+        ):
+            df = evaluate_all(args.shared, table, windows)
+            if (
+                out == args.out
+            ):  # the first table keeps its columns (the triads are in leg_trials.csv)
+                df = df.drop(columns=["thigh", "shank"])
+            lines = summary(df)
+            write_table(df, out, float_format="%.4f")
+            with open(out.with_suffix(".md"), "a", encoding="utf-8") as f:
+                f.write("\n" + "\n".join(f"- {ln}" for ln in lines) + "\n")
+            with pd.option_context("display.width", 250, "display.max_columns", 30):
+                cols = [c for c in COLUMNS if c in df and c != "motion"]
+                print(df[cols].round(2).to_string(index=False))
+            print(f"{out.name}:")
+            print("\n".join(lines))
 
     return exit_status(body)
 

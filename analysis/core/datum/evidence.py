@@ -36,7 +36,12 @@ from analysis.core.kinematics.vertical import (
     upright_mask,
 )
 from analysis.core.motion.classify import MotionTimeline
-from analysis.core.motion.features import LABELS, unwrapped
+from analysis.core.motion.features import (
+    LABELS,
+    SHANK_UPRIGHT_MAX_DEG,
+    unwrapped,
+)
+from analysis.core.motion.features import UPRIGHT_MAX_DEG as SEGMENT_UPRIGHT_MAX_DEG
 
 __all__ = [
     "DatumEvidence",
@@ -75,20 +80,26 @@ WALK_EXTENSION_SD_DEG = 2.5
 #: at 3.5 m/s and ~28 deg sprinting (held-out trials, issue 18) and 4-16 deg (median ~10) on
 #: the AddBiomechanics 5 m/s treadmill run; no cadence dependence holds across them (the
 #: literature's 15-20 deg at foot strike and toe-off, Novacheck 1998, sits inside), so the prior
-#: is their middle and the one-sigma covers the spread: never confident
+#: is their middle and the one-sigma the largest distance of a real stride minimum from it
+#: (|4 - 17| = 13 deg; 9, the distance of their medians, was exceeded by 12 deg on the 5 m/s
+#: run with a reordered left triad, docs/motion.md "Other cluster triads"): never confident
 RUN_EXTENSION_DEG = 17.0
-RUN_EXTENSION_SD_DEG = 9.0
+RUN_EXTENSION_SD_DEG = 13.0
 #: the estimate's own waveform error at full extension, one-sigma (soft-tissue artefact and
 #: orientation error are largest there: the paper's Bland-Altman plots disagree most near full
 #: extension, section 4.1)
 EXTENSION_WAVEFORM_SD_DEG = 2.5
 #: the vertical must make at least this angle with the knee axis to define an angle about it
 MIN_OFF_AXIS_DEG = 30.0
-#: one-sigma of the fallbacks; the most-extended one calibrated on the real drop jumps,
-#: squats and walks where it decided (docs/motion.md: errors up to 6.9 deg; the true knee's
-#: 2nd percentile over their upright samples is 0.2-7.9 deg)
-MOST_EXTENDED_SD_DEG = 7.0
+#: one-sigma of the fallbacks, each the largest error it made where it applied on the real
+#: trials with four cluster triads per leg, both paths (docs/motion.md, "Other cluster
+#: triads"): most-extended 10.5 deg (it was 7, its largest error with one triad per leg, 6.9;
+#: the other triads reached 10.5); the geometry's straight leg from a marker functional centre
+#: 28 deg (30 kept), from an accelerometer joint centre 124 deg (median 16: on real motion it
+#: tells little more than which half-circle, and says so)
+MOST_EXTENDED_SD_DEG = 10.5
 GEOMETRY_SD_DEG = 30.0
+ACC_GEOMETRY_SD_DEG = 125.0
 #: geometric straight-leg bias bound (sensors off the bone line), deg, for the fallback check
 GEOMETRY_BIAS_BOUND_DEG = 60.0
 #: relaxed standing (upright, slow, not quiet): weight shifts and a knee a few degrees more
@@ -108,6 +119,13 @@ STS_STANDING_WINDOW_S = 1.0
 STS_NO_PAUSE_FLEXION_DEG = 15.0
 STS_NO_PAUSE_SD_DEG = 8.0
 
+
+#: the motion classes in which a knee is straight at some point: quiet stance and standing, and
+#: gait, turns and jumps (stance, take-off); without any of them, a recording that the classes
+#: find seated gives the most-extended fallback no straight knee to take (a sit-to-stand that
+#: never reaches standing: real single rises with weak legs ended 24-39 deg flexed,
+#: docs/motion.md "Single cycles")
+UPRIGHT_CLASSES = ("quiet-standing", "standing", "walking", "running", "turn", "jump")
 
 #: the motion classes that are not standing (their samples never count as a standing datum)
 NOT_STANDING = tuple(lab for lab in LABELS if lab not in ("unknown", "quiet-standing", "standing"))
@@ -250,7 +268,9 @@ def geometry_evidence(
 ) -> DatumEvidence:
     """Geometry evidence (last fallback): the eq.-3 angle at which the knee-centre -> sensor
     vectors are collinear (thigh sensor up the thigh, shank sensor down the shank), i.e.
-    :func:`vertical_angle_deg` of ``u_a`` and ``-u_b``; biased by sensors off the bone line."""
+    :func:`vertical_angle_deg` of ``u_a`` and ``-u_b``; biased by sensors off the bone line.
+    One-sigma :data:`GEOMETRY_SD_DEG`, or :data:`ACC_GEOMETRY_SD_DEG` for an accelerometer
+    joint centre (``source``)."""
     if u_a is None or u_b is None:
         return DatumEvidence("geometry", False, np.nan, np.nan, 0, "no joint geometry")
     v = float(vertical_angle_deg(u_a, -np.asarray(u_b, float), axis_a, axis_b)[0])
@@ -258,7 +278,31 @@ def geometry_evidence(
     detail = f"straight-leg angle of the knee-centre -> sensor vectors ({source}) {v:+.1f} deg"
     if not ok:
         detail = "knee-centre -> sensor vectors along the knee axis: straight leg undefined"
-    return DatumEvidence("geometry", ok, v, GEOMETRY_SD_DEG, 1, detail)
+    sd = ACC_GEOMETRY_SD_DEG if source == "accelerometer-joint-position" else GEOMETRY_SD_DEG
+    return DatumEvidence("geometry", ok, v, sd, 1, detail)
+
+
+def _seated_only(timeline: MotionTimeline | None) -> bool:
+    """The motion classes find sitting and none of :data:`UPRIGHT_CLASSES` (False without a
+    timeline)."""
+    if timeline is None:
+        return False
+    return timeline.seconds("sitting") > 0 and timeline.seconds(*UPRIGHT_CLASSES) == 0
+
+
+def _upright_by_classes(timeline: MotionTimeline | None) -> np.ndarray | None:
+    """Samples whose segments the motion classes find upright (thigh within
+    :data:`~analysis.core.motion.features.UPRIGHT_MAX_DEG`, shank within
+    :data:`~analysis.core.motion.features.SHANK_UPRIGHT_MAX_DEG` of vertical, on the classes'
+    long axes), or None when the timeline has no inclinations."""
+    if timeline is None or timeline.thigh_inclination_deg is None:
+        return None
+    if timeline.shank_inclination_deg is None:
+        return None
+    with np.errstate(invalid="ignore"):
+        return (np.asarray(timeline.thigh_inclination_deg) <= SEGMENT_UPRIGHT_MAX_DEG) & (
+            np.asarray(timeline.shank_inclination_deg) <= SHANK_UPRIGHT_MAX_DEG
+        )
 
 
 def most_extended_evidence(
@@ -267,24 +311,48 @@ def most_extended_evidence(
     u_a: np.ndarray | None,
     u_b: np.ndarray | None,
     geometric_deg: float,
+    timeline: MotionTimeline | None = None,
 ) -> DatumEvidence:
-    """Most-extended fallback: the 2nd percentile of the angle over upright samples (segments
-    up and down within :data:`UPRIGHT_MAX_DEG`, ``tilt`` from the lab vertical or the onboard
-    orientation) is the straight leg; applicable only within :data:`GEOMETRY_BIAS_BOUND_DEG`
-    of the geometric straight-leg angle ``geometric_deg``."""
+    """Most-extended fallback: the 2nd percentile of the angle over upright samples is the
+    straight leg; applicable only within :data:`GEOMETRY_BIAS_BOUND_DEG` of the geometric
+    straight-leg angle ``geometric_deg``.
+
+    Upright: the knee-centre -> sensor vectors up and down within :data:`UPRIGHT_MAX_DEG` of
+    ``tilt`` (the lab vertical or the onboard orientation), or, when ``timeline`` has them, the
+    motion classes' segment inclinations upright (their long axes are the joint geometry's or
+    better: the mean vertical over gait or standing, the seated thigh's horizontal;
+    docs/motion.md). Either test misses upright samples when its axes are tilted; neither
+    passes a seated thigh. On short real jumps with virtual IMUs the accelerometer joint centre
+    tilted the vectors so far that 0-0.2 s passed the vector test, against 1-1.6 s on the
+    classes' axes (docs/motion.md, "Other cluster triads"). Not applicable when the classes
+    find sitting and none of :data:`UPRIGHT_CLASSES`: the upright test admits a knee flexed
+    by up to ~80 deg, and a rise that never reaches standing is no straight knee
+    (docs/motion.md, "Single cycles")."""
     rule = "most-extended"
     if u_a is None or u_b is None:
         return DatumEvidence(rule, False, np.nan, np.nan, 0, "no joint geometry")
     x = np.asarray(theta_deg, float)
-    up = upright_mask(tilt, u_a, u_b) & np.isfinite(x)
+    by_classes = _upright_by_classes(timeline)
+    up = upright_mask(tilt, u_a, u_b)
+    if by_classes is not None:
+        up = up | by_classes
+    up &= np.isfinite(x)
     dur = up.sum() / tilt.rate_hz
     if dur < MIN_QUIET_UPRIGHT_S:
         return DatumEvidence(rule, False, np.nan, np.nan, int(up.sum()), f"{dur:.2f} s upright")
+    if _seated_only(timeline):
+        detail = (
+            f"{dur:.2f} s pass the upright test, but the motion classes find "
+            "sitting and no standing, gait, turn or jump: the most extended posture may be the "
+            "top of a rise that never straightened"
+        )
+        return DatumEvidence(rule, False, np.nan, np.nan, int(up.sum()), detail)
     value = float(wrap_deg(np.percentile(x[up], 2.0)))
     gap = float(wrap_deg(value - geometric_deg)) if np.isfinite(geometric_deg) else np.nan
     ok = bool(np.isfinite(gap) and abs(gap) <= GEOMETRY_BIAS_BOUND_DEG)
+    how = tilt.source if by_classes is None else f"{tilt.source} or the motion classes"
     detail = (
-        f"most extended upright posture (P2 over {dur:.1f} s upright, {tilt.source}) {value:+.1f} "
+        f"most extended upright posture (P2 over {dur:.1f} s upright, {how}) {value:+.1f} "
         f"deg, {gap:+.1f} deg from the geometric straight leg"
     )
     return DatumEvidence(rule, ok, value, MOST_EXTENDED_SD_DEG, int(up.sum()), detail)

@@ -222,7 +222,29 @@ def _evidence(inputs: DatumInputs):
             standing_datum(tilt, axis_a, axis_b, u_a, u_b, timeline),
             jump_datum(timeline),
         ]
-    return ev + [most_extended_evidence(theta_deg, tilt, u_a, u_b, geo.value_deg), geo]
+    most = most_extended_evidence(theta_deg, tilt, u_a, u_b, geo.value_deg, timeline)
+    return ev + [most, _widened(geo, most)]
+
+
+def _widened(geo: DatumEvidence, most: DatumEvidence) -> DatumEvidence:
+    """The geometry evidence with its one-sigma at least its distance from the most extended
+    upright posture (when there is one): two fallbacks that disagree by more than the
+    geometry's stated spread cannot both be right, and the geometry, which alone is left
+    when they disagree beyond :data:`~analysis.core.datum.evidence.GEOMETRY_BIAS_BOUND_DEG`,
+    then states that disagreement. It decides no datum on the real trials here: where the
+    geometry decided, the most extended posture was missing or its own one-sigma was larger
+    (docs/motion.md, "Other cluster triads")."""
+    if not (geo.applicable and np.isfinite(most.value_deg)):
+        return geo
+    gap = abs(float(wrap_deg(most.value_deg - geo.value_deg)))
+    if not gap > geo.uncertainty_deg:
+        return geo
+    return replace(
+        geo,
+        uncertainty_deg=gap,
+        detail=f"{geo.detail}; {gap:.0f} deg from the most extended upright posture: "
+        "one-sigma widened to that",
+    )
 
 
 def auto_datum(inputs: DatumInputs) -> DatumResult:

@@ -22,8 +22,10 @@ Features (all vectorised; per-event loops only):
   long axis in its sensor frame. The long axis is the mean vertical over the gait strides when
   the recording has at least :data:`REFINE_MIN_STRIDES` of them (the thigh's and shank's mean
   inclinations in gait are ~10 deg: Perry & Burnfield 2010), else over quiet upright standing,
-  else the knee-centre -> sensor vector projected perpendicular to the knee axis (a lateral
-  offset does not bias it, an anterior one does, by ``atan(d/h)``: up to ~30 deg);
+  else over slow upright standing (the pauses between squats or rises: too short or not still
+  enough for the quiet test), else the knee-centre -> sensor vector projected perpendicular to
+  the knee axis (a lateral offset does not bias it, an anterior one does, by ``atan(d/h)``: up
+  to ~30 deg);
 * **posture dwells and passages**: runs of the thigh inclination above :data:`SEATED_MIN_DEG`
   (seated), below :data:`UPRIGHT_MAX_DEG` (upright) and between; a passage between a seated and
   an upright dwell is a sit-to-stand or a stand-to-sit, one from upright back to upright with a
@@ -58,6 +60,7 @@ from analysis.core.motion.features import (
     SEATED_MAX_SHANK_DEG,
     SEATED_MIN_DEG,
     SHANK_REST_MAX_DEG,
+    SHANK_REST_MIN_S,
     SHANK_UPRIGHT_MAX_DEG,
     UPRIGHT_MAX_DEG,
     MotionInputs,
@@ -235,11 +238,12 @@ def _axis_tilt_deg(inputs: MotionInputs) -> float:
     return float(np.degrees(np.arcsin(np.clip(np.median(c), 0.0, 1.0)))) if c.size else np.nan
 
 
-def _geometry_axes(inputs: MotionInputs, rest: np.ndarray):
-    """The joint geometry's long axes (:func:`segment_long_axes`), the shank's checked against
-    the mean vertical of the ``rest`` samples (:data:`SHANK_REST_MAX_DEG`: the shank is near
-    vertical at rest, standing or seated) and replaced by it when the geometry is missing or
-    far from it; and a note ("" when the geometry stands)."""
+def _geometry_axes(inputs: MotionInputs, rest: np.ndarray, rate_hz: float):
+    """The joint geometry's long axes (:func:`segment_long_axes`), the shank's replaced by the
+    mean vertical of the ``rest`` samples (the shank is near vertical at rest, standing or
+    seated) when there are at least :data:`SHANK_REST_MIN_S` of them, when the geometry is
+    missing, or when it is more than :data:`SHANK_REST_MAX_DEG` from that vertical; and a note
+    ("" when the geometry stands)."""
     la, lb = segment_long_axes(inputs.axis_a, inputs.axis_b, inputs.u_a, inputs.u_b)
     if not np.any(rest):
         return la, lb, ""
@@ -249,12 +253,14 @@ def _geometry_axes(inputs: MotionInputs, rest: np.ndarray):
     if lb is None:
         return la, rb, "shank long axis: mean vertical at rest (no joint geometry)"
     ang = float(np.degrees(np.arccos(np.clip(lb @ rb, -1.0, 1.0))))
-    if ang <= SHANK_REST_MAX_DEG:
+    sec = float(np.count_nonzero(rest)) / float(rate_hz)
+    if ang <= SHANK_REST_MAX_DEG and sec < SHANK_REST_MIN_S:
         return la, lb, ""
     return (
         la,
         rb,
-        f"shank long axis: mean vertical at rest (the joint geometry's is {ang:.0f} deg from it)",
+        f"shank long axis: mean vertical over {sec:.1f} s at rest (the joint geometry's is "
+        f"{ang:.0f} deg from it)",
     )
 
 
@@ -264,9 +270,13 @@ def _long_axes(inputs: MotionInputs, gait, strides: int, rest, rate_hz: float, g
     found without the geometry), else over quiet upright standing (at least
     :data:`REFINE_MIN_STANDING_S`: thigh and shank within a few degrees of vertical; found
     with the geometry's axes, whose anterior bias, up to ~30 deg, keeps standing inside the
-    upright zone), else the joint geometry's (:func:`segment_long_axes`), else none. None
-    either when the knee axis is more than :data:`KNEE_AXIS_MAX_TILT_DEG` from horizontal
-    over the recording (the inclinations are measured in the plane perpendicular to it)."""
+    upright zone), else over slow upright standing (``rest``'s third mask, the same test with
+    the classes' slow samples, its runs shorter than MIN_QUIET_UPRIGHT_S dropped here: the
+    pauses between real squats, 0.6-1.2 s each, are not quiet; an accelerometer joint centre
+    tilted the thigh there by ~13 deg, docs/motion.md), else the
+    joint geometry's (:func:`segment_long_axes`), else none. None either when the knee axis is
+    more than :data:`KNEE_AXIS_MAX_TILT_DEG` from horizontal over the recording (the
+    inclinations are measured in the plane perpendicular to it)."""
     tilt = _axis_tilt_deg(inputs)
     if not tilt <= KNEE_AXIS_MAX_TILT_DEG:
         return None, None, f"knee axis {tilt:.0f} deg from horizontal (median): postures unknown"
@@ -275,12 +285,17 @@ def _long_axes(inputs: MotionInputs, gait, strides: int, rest, rate_hz: float, g
         ga, gb = mean_vertical_axes(inputs, gait)
         if ga is not None and gb is not None:
             return ga, gb, f"long axes: mean vertical over {strides} gait strides"
-    standing, seated = rest
-    sec = float(np.count_nonzero(standing)) / rate_hz
-    if sec >= REFINE_MIN_STANDING_S:
-        sa, sb = mean_vertical_axes(inputs, standing)
-        if sa is not None and sb is not None:
-            return sa, sb, f"long axes: mean vertical over {sec:.1f} s of quiet standing"
+    standing, seated, slow_upright = rest
+    for still, what in ((standing, "quiet"), (slow_upright, "slow upright")):
+        enough = float(np.count_nonzero(still)) / rate_hz >= REFINE_MIN_STANDING_S
+        if what == "slow upright" and enough:
+            # its short runs dropped only when it can decide (dropping only removes samples)
+            still = _min_runs(still, win_samples(MIN_QUIET_UPRIGHT_S, rate_hz))
+        sec = float(np.count_nonzero(still)) / rate_hz
+        if sec >= REFINE_MIN_STANDING_S:
+            sa, sb = mean_vertical_axes(inputs, still)
+            if sa is not None and sb is not None:
+                return sa, sb, f"long axes: mean vertical over {sec:.1f} s of {what} standing"
     if la is None or lb is None:
         return la, lb, "no long axis (no joint geometry, too little gait): postures unknown"
     sec = float(np.count_nonzero(seated)) / rate_hz
@@ -315,7 +330,7 @@ def _features(inputs: MotionInputs, rate_hz: float) -> _Features:
     gyro_lp = lowpassed_gyros(inputs, rate_hz)
     force = None if inputs.acc_a_m_s2 is None else force_magnitudes(inputs, rate_hz)
     quiet, slow = stillness(inputs, rate_hz, knee, gyro_lp=gyro_lp, force=force)
-    geom_axes = _geometry_axes(inputs, slow)
+    geom_axes = _geometry_axes(inputs, slow, rate_hz)
     la, lb = geom_axes[:2]
     thigh, shank = incl(inputs.up_a, la), incl(inputs.up_b, lb)
     swing = swing_rate(inputs, rate_hz, gyro_b_lp=gyro_lp[1])
@@ -337,8 +352,10 @@ def _features(inputs: MotionInputs, rate_hz: float) -> _Features:
     standing = (thigh <= UPRIGHT_MAX_DEG) & (shank <= SHANK_UPRIGHT_MAX_DEG) & quiet & ~gait
     standing = _min_runs(standing, win_samples(MIN_QUIET_UPRIGHT_S, rate_hz))
     seated = (thigh >= SEATED_MIN_DEG) & (shank <= SEATED_MAX_SHANK_DEG) & slow & ~gait
+    slow_upright = (thigh <= UPRIGHT_MAX_DEG) & (shank <= SHANK_UPRIGHT_MAX_DEG) & slow & ~gait
     first = geom_axes[:2]
-    la, lb, note = _long_axes(inputs, gait, strides, (standing, seated), rate_hz, geom_axes)
+    rest = (standing, seated, slow_upright)
+    la, lb, note = _long_axes(inputs, gait, strides, rest, rate_hz, geom_axes)
     thigh = thigh if _same_axis(la, first[0]) else incl(inputs.up_a, la)
     shank = shank if _same_axis(lb, first[1]) else incl(inputs.up_b, lb)
     pitch = sagittal_pitch_deg(inputs.up_a, inputs.axis_a, la)

@@ -187,8 +187,19 @@ SEATED_MIN_DEG = 55.0
 #: vertical (Schenkman et al. 1990; the real sit-to-stand trials, docs/motion.md): a joint
 #: geometry whose shank long axis is more than this (deg) from the mean vertical of the
 #: slow samples is wrong (an accelerometer joint centre a few cm from the sensor, found
-#: from too little rotation), and that mean vertical is the shank's long axis instead
-SHANK_REST_MAX_DEG = 60.0
+#: from too little rotation), and that mean vertical is the shank's long axis instead. 30 deg:
+#: right geometries lay within 23 deg of that vertical (the real trials' marker functional
+#: centres with four cluster triads per leg, the synthetic motions on both paths), while the
+#: accelerometer joint centres of the real sit-to-stand and squat trials that were 20-125 deg
+#: off lay 31-149 deg from it (docs/motion.md, "Other cluster triads"); 60 let 31-36 through
+SHANK_REST_MAX_DEG = 30.0
+#: ... and with at least this much rest (s, slow samples in all; as REFINE_MIN_SEATED_S) the
+#: mean vertical is the shank's long axis whatever the geometry: it is within the rest
+#: postures' shank inclination of it (standing 0-5 deg, seated on a chair 14-20 on the real
+#: trials), while an accelerometer joint centre that lay 29 deg from it on a real
+#: sit-to-stand resampled to 60 Hz (33 deg at 100 Hz) failed the seated test, and one with
+#: sensor noise was classed a squat (bench/realdata_robustness.py, docs/motion.md)
+SHANK_REST_MIN_S = 0.5
 #: a seated dwell has the shank within this (deg) of vertical (median): on a chair the feet
 #: are under or just in front of the knees (the real trials' seated shank: 14-20 deg, the
 #: synthetic cohort's 3 deg), while a deep squat's bottom tilts it forward as the knees travel
@@ -546,7 +557,13 @@ def lone_swings(
     """The swing peaks of :func:`gait_strides` (``strides = (peaks, valid)``) that belong to
     no valid stride and look like one gait swing (:data:`LONE_SWING_S`: a fast, asymmetric
     shank rotation, the knee flexing :data:`GAIT_MIN_KNEE_RANGE_DEG`, the thigh upright;
-    Aminian et al. 2002's mid-swing peak). Sample indices (K,)."""
+    Aminian et al. 2002's mid-swing peak). Upright: the thigh never reaches the seated zone
+    over the window (inclination below :data:`SEATED_MIN_DEG`). :data:`UPRIGHT_MAX_DEG` is
+    too tight a bound for the largest inclination of a stride: a walking thigh swings 25-30 deg
+    forward of vertical at the end of its swing (Perry & Burnfield 2010), and with the long
+    axis' placement bias it reached 36-43 deg on the real walks with some cluster triads
+    (docs/motion.md), whereas a window that holds a rise or a sit reaches 65. Sample indices
+    (K,)."""
     pk, valid = strides
     pk = np.asarray(pk, int)
     in_stride = np.zeros(pk.size, bool)
@@ -560,7 +577,7 @@ def lone_swings(
         k = np.asarray(knee_deg[seg], float)
         k = k[np.isfinite(k)]
         th = np.asarray(thigh_deg[seg], float)
-        upright = bool(np.isfinite(th).any()) and np.nanmax(th) <= UPRIGHT_MAX_DEG
+        upright = bool(np.isfinite(th).any()) and np.nanmax(th) < SEATED_MIN_DEG
         denom = float(np.sum(np.abs(z[seg]) ** 3))
         skew = float(np.sum(z[seg] ** 3)) / denom if denom > 0 else 0.0
         if upright and k.size and np.ptp(k) >= GAIT_MIN_KNEE_RANGE_DEG and skew >= MIN_SWING_SKEW:

@@ -191,6 +191,24 @@ def test_squats_are_not_gait_most_extended_posture_is_flagged():
     assert abs(np.percentile(out, 2.0)) < 0.5 and out.min() > -0.5  # the top of a squat = 0
 
 
+def test_a_seated_recording_with_a_rise_that_never_straightens_is_not_most_extended():
+    # seated, then a 1-s hold at the top of a partial rise (knee 40 deg, thigh 45 deg from
+    # vertical), and back down: the classes find sitting and "unknown", nothing upright
+    t = np.arange(int(4 * RATE)) / RATE
+    s = np.clip((t - 1.0) / 2.0, 0, 1)
+    w = np.clip(1.6 * np.sin(np.pi * s) ** 2, 0, 1)
+    leg = Leg(90.0 - 45.0 * w, 90.0 - 50.0 * w, seed=11)
+    tl = leg.timeline(True)
+    assert tl.seconds("sitting") > 0 and tl.seconds(*DE.UPRIGHT_CLASSES) == 0
+    d = leg.auto()
+    most = next(e for e in d.evidence if e.rule == "most-extended")
+    # the posture passes the upright test, but a straight knee is not what it shows
+    assert not most.applicable and "never straightened" in most.detail
+    assert d.rule == "geometry" and not d.confident
+    err = float(wrap_deg(np.median(wrap_deg(leg.theta - d.value_deg) - leg.knee)))
+    assert abs(err) <= d.uncertainty_deg  # taken as straight, it was 40 deg off at +-10.5
+
+
 def test_no_evidence_keeps_the_paper_datum_with_a_warning():
     t = np.arange(int(6 * RATE)) / RATE
     knee = 60.0 + 10.0 * np.sin(2 * np.pi * 0.5 * t)  # seated knee swings, no geometry
@@ -350,3 +368,23 @@ def test_a_bent_standing_knee_is_flagged():
     d = leg.auto()
     assert d.rule == "quiet-upright" and not d.confident
     assert any("beyond the standing posture" in w for w in d.warnings)
+
+
+def test_the_geometry_fallback_states_its_source_s_real_spread():
+    """The straight leg of an accelerometer joint centre is stated +-ACC_GEOMETRY_SD_DEG (it was
+    0-124 deg off on real motions' virtual IMUs), a marker functional centre's +-GEOMETRY_SD_DEG;
+    and the geometry's one-sigma is at least its distance from the most extended upright
+    posture when that posture exists (two fallbacks that far apart cannot both be right)."""
+    ax = np.array([0.0, 0.0, 1.0])
+    u_a, u_b = np.array([0.0, 0.2, 0.0]), np.array([0.0, -0.15, 0.0])
+    acc = DE.geometry_evidence(ax, ax, u_a, u_b, "accelerometer-joint-position")
+    mark = DE.geometry_evidence(ax, ax, u_a, u_b, "marker-functional-centre")
+    assert acc.uncertainty_deg == DE.ACC_GEOMETRY_SD_DEG > 90.0
+    assert mark.uncertainty_deg == DE.GEOMETRY_SD_DEG == 30.0
+    assert acc.value_deg == mark.value_deg
+    far = DE.DatumEvidence("most-extended", False, mark.value_deg + 50.0, 10.5, 100, "")
+    near = replace(far, value_deg=mark.value_deg + 10.0)
+    assert D._widened(mark, far).uncertainty_deg == pytest.approx(50.0)
+    assert "widened" in D._widened(mark, far).detail
+    assert D._widened(mark, near) == mark
+    assert D._widened(mark, replace(far, value_deg=np.nan)) == mark

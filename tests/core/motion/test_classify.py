@@ -225,6 +225,51 @@ def test_inputs_are_checked():
         M.classify_motion(inputs, 0.0)
 
 
+def test_a_given_gyroscope_low_pass_gives_the_same_classes():
+    """The inputs' ``gyro_lowpassed`` (the IMU path's one 6-Hz low-pass of both gyroscopes)
+    gives the classes bit for bit as filtering here, and is read (a pair labelled 6 Hz holding
+    slower rates changes them); one at another cut-off is ignored."""
+    from analysis.core.kinematics.filtering import lowpassed_pair
+    from analysis.core.motion.features import SWING_LOWPASS_HZ
+
+    _, inputs, rate, own = _run("tug", "imu")
+    g_a, g_b = inputs.gyro_a_rad_s, inputs.gyro_b_rad_s
+    for cut in (SWING_LOWPASS_HZ, 2.0):
+        tl = M.classify_motion(
+            replace(inputs, gyro_lowpassed=lowpassed_pair(g_a, g_b, cut, rate)), rate
+        )
+        assert np.array_equal(tl.codes, own.codes) and tl.events == own.events, cut
+    lp = lowpassed_pair(g_a, g_b, SWING_LOWPASS_HZ, rate)
+    fake = replace(lp, thigh=0.3 * lp.thigh, shank=0.3 * lp.shank)  # read, not made again
+    assert not np.array_equal(
+        M.classify_motion(replace(inputs, gyro_lowpassed=fake), rate).codes, own.codes
+    )
+    with pytest.raises(ValueError, match="gyro_lowpassed"):
+        replace(inputs, gyro_lowpassed=lowpassed_pair(g_a[1:], g_b[1:], 6.0, rate))
+
+
+@pytest.mark.parametrize("path", PATHS)
+def test_with_rest_the_shank_axis_is_the_mean_vertical_at_rest(path):
+    """A geometry whose shank vector is 25 deg off (inside SHANK_REST_MAX_DEG, as the real
+    virtual IMUs' accelerometer centres were) gives way to the mean vertical at rest when
+    there is SHANK_REST_MIN_S of rest, and stands with less."""
+    from analysis.core.motion.features import SHANK_REST_MAX_DEG, SHANK_REST_MIN_S
+
+    _, inputs, rate, own = _run("sts-normal", path)
+    tilt = Rotation.from_rotvec(np.deg2rad(25.0) * inputs.axis_b / np.linalg.norm(inputs.axis_b))
+    bent = replace(inputs, u_b=tilt.apply(inputs.u_b))
+    assert 25.0 < SHANK_REST_MAX_DEG
+    rest = np.zeros(inputs.n, bool)
+    rest[: int(2 * SHANK_REST_MIN_S * rate)] = True  # the seated start
+    la, lb, note = M._geometry_axes(bent, rest, rate)
+    _, rb = M.mean_vertical_axes(bent, rest)
+    assert np.array_equal(lb, rb) and "mean vertical over" in note, note
+    few = np.zeros(inputs.n, bool)
+    few[: int(0.5 * SHANK_REST_MIN_S * rate)] = True
+    _, lb_few, note_few = M._geometry_axes(bent, few, rate)
+    assert not np.array_equal(lb_few, rb) and note_few == ""
+
+
 def test_ten_minutes_in_well_under_a_second():
     _, inputs, rate, _ = _run("tug", "markers")
     reps = int(np.ceil(600.0 * rate / inputs.n))
