@@ -18,7 +18,12 @@ import numpy as np
 from scipy.ndimage import maximum_filter1d, minimum_filter1d, uniform_filter1d
 from scipy.signal import find_peaks
 
-from analysis.core.kinematics.filtering import LowpassedPair, butter_zero_phase_sos, lowpass_runs
+from analysis.core.kinematics.filtering import (
+    LowpassedPair,
+    butter_zero_phase_sos,
+    lowpass_runs,
+    lowpassed_pair,
+)
 from analysis.core.kinematics.linalg import row_norms
 from analysis.core.kinematics.vertical import (
     G_M_S2,
@@ -870,12 +875,10 @@ def lowpassed_gyros(inputs: MotionInputs, rate_hz: float) -> tuple[np.ndarray, n
     :data:`SWING_LOWPASS_HZ` (what :func:`stillness` and :func:`swing_rate` read): the
     inputs' ``gyro_lowpassed`` when it is that low-pass, else made here."""
     lp = inputs.gyro_lowpassed
-    if lp is not None and lp.is_lowpass(SWING_LOWPASS_HZ, rate_hz):
-        return lp.thigh, lp.shank
-    return tuple(
-        lowpass(np.asarray(g, float), SWING_LOWPASS_HZ, rate_hz)
-        for g in (inputs.gyro_a_rad_s, inputs.gyro_b_rad_s)
-    )
+    if lp is None or not lp.is_lowpass(SWING_LOWPASS_HZ, rate_hz):
+        g_a, g_b = (np.asarray(g, float) for g in (inputs.gyro_a_rad_s, inputs.gyro_b_rad_s))
+        lp = lowpassed_pair(g_a, g_b, SWING_LOWPASS_HZ, rate_hz)
+    return lp.thigh, lp.shank
 
 
 def force_magnitudes(inputs: MotionInputs, rate_hz: float) -> list[np.ndarray]:
