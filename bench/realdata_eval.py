@@ -110,17 +110,14 @@ def main(argv: list[str] | None = None) -> int:
             return
         windows = pd.read_csv(ROOT / ANNOTATION_CSV)
         args.out.parent.mkdir(parents=True, exist_ok=True)
-        for table, out in (
-            (trials, args.out),
-            (
-                read_leg_trials(ROOT / OTHER_TRIADS_CSV),
-                args.out.with_name(args.out.name + "_other_triads"),
-            ),
+        other = args.out.with_name(args.out.name + "_other_triads")
+        # the first table keeps its columns (its triads are in leg_trials.csv)
+        for table, out, keep_triads in (
+            (trials, args.out, False),
+            (read_leg_trials(ROOT / OTHER_TRIADS_CSV), other, True),
         ):
             df = evaluate_all(args.shared, table, windows)
-            if (
-                out == args.out
-            ):  # the first table keeps its columns (the triads are in leg_trials.csv)
+            if not keep_triads:
                 df = df.drop(columns=["thigh", "shank"])
             lines = summary(df)
             write_table(df, out, float_format="%.4f")

@@ -79,10 +79,10 @@ def _angle_deg(u, v) -> float:
 def _shank_axes(est, rate: float, up_g) -> tuple[np.ndarray | None, np.ndarray | None]:
     """(the geometry's shank long axis, the mean vertical of the slow samples) of an estimate."""
     r, a, b = est.result, est.thigh, est.shank
-    d_a = getattr(a, "d_lab_s", None)
-    d_a = quat_wxyz_to_matrix(a.quat_wxyz) if d_a is None else d_a
-    d_b = getattr(b, "d_lab_s", None)
-    d_b = quat_wxyz_to_matrix(b.quat_wxyz) if d_b is None else d_b
+    d_a, d_b = (
+        quat_wxyz_to_matrix(s.quat_wxyz) if getattr(s, "d_lab_s", None) is None else s.d_lab_s
+        for s in (a, b)
+    )
     seg = PairedSegments(d_a, d_b, a.gyro_rad_s, b.gyro_rad_s, geometry=est.geometry, up_g=up_g)
     inputs = motion_inputs_from_orientations(seg, r.axis_A, r.axis_B, r.flexion_deg)
     _, slow = stillness(inputs, rate, unwrapped(r.flexion_deg))
