@@ -190,18 +190,45 @@ def run_notebook(
             atomic_write_text(out.with_suffix(".html"), body)
 
 
+#: Longest IPC socket folder (bytes): a socket's path (``sun_path``) holds 108 bytes on Linux
+#: and 104 on macOS, and jupyter_client adds ``/k-<port number>`` to it.
+SOCKET_FOLDER_MAX_BYTES = 80
+
+
+def _socket_folder(candidates=(None, "/tmp")) -> str | None:
+    """A fresh private folder for the kernel's sockets, in the temporary folder (``TMPDIR``)
+    or else in ``/tmp``, whose path leaves room for the socket names; ``None`` when neither
+    does (a deep ``TMPDIR`` and no usable ``/tmp``), and the kernel then uses TCP.
+
+    >>> folder = _socket_folder()
+    >>> len(os.fsencode(folder)) <= SOCKET_FOLDER_MAX_BYTES
+    True
+    >>> os.rmdir(folder)
+    """
+    for base in candidates:
+        try:
+            root = tempfile.gettempdir() if base is None else base
+            if len(os.fsencode(os.path.join(root, "kernel-12345678"))) > SOCKET_FOLDER_MAX_BYTES:
+                continue
+            return tempfile.mkdtemp(prefix="kernel-", dir=root)
+        except OSError:
+            continue
+    return None
+
+
 @contextlib.contextmanager
 def kernel_transport() -> Iterator[dict]:
     """Configuration of the kernel's connection: IPC sockets in a fresh private folder on
-    POSIX (removed on leaving the block), jupyter_client's default TCP elsewhere.
+    POSIX (:func:`_socket_folder`; removed on leaving the block), jupyter_client's default
+    TCP elsewhere or when no folder has a path short enough for a socket.
 
     Each kernel gets its own folder, so no two kernels can choose the same endpoint,
     whatever else runs on the machine; see the module docstring for the TCP race.
     """
-    if os.name != "posix":
+    folder = _socket_folder() if os.name == "posix" else None
+    if folder is None:
         yield {}
         return
-    folder = tempfile.mkdtemp(prefix="kernel-")  # short: a socket path has ~100 bytes
     try:
         yield {"KernelManager": {"transport": "ipc", "ip": os.path.join(folder, "k")}}
     finally:

@@ -22,6 +22,7 @@ DOCTEST_MODULES = (
     "analysis.core.kinematics.segments",
     "analysis.core.kinematics.vertical",
     "analysis.core.options",
+    "analysis.notebook",
 )
 
 

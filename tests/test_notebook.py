@@ -6,6 +6,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+import tempfile
 
 import matplotlib
 import nbformat
@@ -200,3 +201,23 @@ def test_a_second_sigterm_during_the_clean_up_does_not_cut_it_short(tmp_path):
     assert p.returncode == 128 + 15, err  # SystemExit(143) from the first SIGTERM
     assert out == "cleaned up\n", err
     assert held(hold) == {}, "the hold marker outlived its process"
+
+
+@pytest.mark.skipif(os.name != "posix", reason="IPC sockets are POSIX-only; TCP elsewhere")
+def test_a_deep_temporary_folder_puts_the_sockets_in_tmp_or_falls_back_to_tcp(
+    tmp_path, monkeypatch
+):
+    # a socket's path holds ~104-108 bytes: a deep TMPDIR would make the kernel fail to bind
+    from analysis import notebook
+
+    deep = tmp_path / ("d" * 60) / ("e" * 60)
+    deep.mkdir(parents=True)
+    monkeypatch.setattr(tempfile, "tempdir", str(deep))
+    with notebook.kernel_transport() as transport:
+        folder = os.path.dirname(transport["KernelManager"]["ip"])
+        assert os.path.dirname(folder) == "/tmp" and os.path.isdir(folder)
+    assert not os.path.exists(folder)
+    assert notebook._socket_folder(candidates=(None, str(deep))) is None
+    monkeypatch.setattr(notebook, "_socket_folder", lambda: None)
+    with notebook.kernel_transport() as transport:
+        assert transport == {}
