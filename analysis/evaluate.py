@@ -119,7 +119,8 @@ def cropped(start_s: float, end_s: float):
 
     def transform(md):
         rate, t0 = float(md.rate_hz), float(getattr(md, "start_time_s", 0.0))
-        i0, i1 = int(round((start_s - t0) * rate)), int(round((end_s - t0) * rate))
+        i0 = max(0, int(round((start_s - t0) * rate)))  # a start before the file's first frame
+        i1 = int(round((end_s - t0) * rate))
         return replace(md, points_mm=md.points_mm[i0:i1], start_time_s=t0 + i0 / rate)
 
     return transform

@@ -38,7 +38,9 @@ from analysis.core.kinematics.vertical import (
 from analysis.core.motion.classify import MotionTimeline
 from analysis.core.motion.features import (
     LABELS,
+    RUN_MIN_CADENCE_SPM,
     SHANK_UPRIGHT_MAX_DEG,
+    true_runs,
     unwrapped,
 )
 from analysis.core.motion.features import UPRIGHT_MAX_DEG as SEGMENT_UPRIGHT_MAX_DEG
@@ -85,6 +87,12 @@ WALK_EXTENSION_SD_DEG = 2.5
 #: run with a reordered left triad, docs/motion.md "Other cluster triads"): never confident
 RUN_EXTENSION_DEG = 17.0
 RUN_EXTENSION_SD_DEG = 13.0
+#: a running swing with no stride around it (a lone swing: one swing of the leg in the
+#: recording's run, as a lab's sprint across the capture volume gives) reads its minimum
+#: within this many seconds of its peak (s): half the longest running stride, 120 /
+#: RUN_MIN_CADENCE_SPM s, so the window holds the toe-off before the swing and the late
+#: swing after it, where a running knee is most extended (Novacheck 1998), and no second stance
+LONE_RUN_HALF_WINDOW_S = 60.0 / RUN_MIN_CADENCE_SPM
 #: the estimate's own waveform error at full extension, one-sigma (soft-tissue artefact and
 #: orientation error are largest there: the paper's Bland-Altman plots disagree most near full
 #: extension, section 4.1)
@@ -435,6 +443,30 @@ def _stride_minima(theta_deg: np.ndarray, timeline: MotionTimeline, *labels: str
     return np.asarray(mins), np.asarray(cads)
 
 
+def _lone_swing_minima(theta_deg: np.ndarray, timeline: MotionTimeline, label: str):
+    """Minimum angle (deg) around each swing peak labelled ``label`` that is in no stride of
+    :func:`_stride_minima` (neither interval to a neighbouring peak wholly ``label``): over
+    :data:`LONE_RUN_HALF_WINDOW_S` either side of the peak, inside its run of ``label``."""
+    th = unwrapped(theta_deg)
+    rate = timeline.rate_hz
+    pk = np.round(np.asarray(timeline.events.get("swing_peak_s", ()), float) * rate).astype(int)
+    pk = pk[(pk >= 0) & (pk < th.size)]
+    mask = timeline.mask(label)
+    in_stride = np.zeros(pk.size, bool)
+    for k, (a, b) in enumerate(zip(pk[:-1], pk[1:], strict=True)):  # loop over strides
+        if mask[a : b + 1].all():
+            in_stride[k] = in_stride[k + 1] = True
+    half = int(round(LONE_RUN_HALF_WINDOW_S * rate))
+    starts, ends = true_runs(mask)
+    mins = []
+    for p in pk[~in_stride & mask[pk]]:  # loop over lone swings
+        r = int(np.searchsorted(starts, p, side="right")) - 1
+        seg = th[max(p - half, int(starts[r])) : min(p + half + 1, int(ends[r]))]
+        if np.isfinite(seg).any():
+            mins.append(float(np.nanmin(seg)))
+    return np.asarray(mins)
+
+
 def walking_datum(theta_deg: np.ndarray, timeline: MotionTimeline) -> DatumEvidence:
     """The stance extension of walking (rule "gait-extension:walking"): the median of the
     stride minima of the output-sign angle ``theta_deg`` (deg) between consecutive swing peaks
@@ -460,11 +492,15 @@ def walking_datum(theta_deg: np.ndarray, timeline: MotionTimeline) -> DatumEvide
 
 def running_datum(theta_deg: np.ndarray, timeline: MotionTimeline) -> DatumEvidence:
     """The running windows' stride minimum as a function of cadence (rule
-    "gait-extension:running"): each stride's minimum minus :func:`running_min_flexion_deg` of
-    its cadence, the median over strides; one-sigma
+    "gait-extension:running"): each stride's minimum, and the minimum around each lone
+    running swing (:func:`_lone_swing_minima`, cadence unknown), minus
+    :func:`running_min_flexion_deg` of its cadence, the median over them; one-sigma
     :data:`~analysis.core.datum.resolve.RUN_EXTENSION_SD_DEG` with the waveform error and the spread."""
     rule = "gait-extension:running"
     mins, cads = _stride_minima(theta_deg, timeline, "running")
+    lone = _lone_swing_minima(theta_deg, timeline, "running")
+    n_lone = lone.size
+    mins, cads = np.concatenate([mins, lone]), np.concatenate([cads, np.full(n_lone, np.nan)])
     if mins.size == 0:
         return DatumEvidence(rule, False, np.nan, np.nan, 0, "no running stride")
     prior = running_min_flexion_deg(cads)
@@ -474,7 +510,9 @@ def running_datum(theta_deg: np.ndarray, timeline: MotionTimeline) -> DatumEvide
         np.sqrt(RUN_EXTENSION_SD_DEG**2 + EXTENSION_WAVEFORM_SD_DEG**2 + spread**2 / off.size)
     )
     detail = (
-        f"{off.size} running strides ({_cadence_phrase(cads)}): stride minima "
+        f"{off.size} running strides"
+        + (f" ({n_lone} of them lone swings, +-{LONE_RUN_HALF_WINDOW_S:.2f} s)" if n_lone else "")
+        + f" ({_cadence_phrase(cads)}): stride minima "
         f"taken as {np.median(prior):.1f} deg flexion (cadence table, literature + engineering)"
     )
     return DatumEvidence(rule, True, float(wrap_deg(med)), unc, off.size, detail)

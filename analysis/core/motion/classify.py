@@ -336,7 +336,7 @@ def _features(inputs: MotionInputs, rate_hz: float) -> _Features:
     swing = swing_rate(inputs, rate_hz, gyro_b_lp=gyro_lp[1])
     pk, valid, dt = gait_strides(swing, knee, rate_hz)
     gait_codes, cadence, peaks, strides = gait_labels(pk, valid, dt, n, rate_hz)
-    lone = lone_swings(swing, knee, thigh, (pk, valid), quiet, rate_hz)
+    lone, lone_running = lone_swings(swing, knee, thigh, (pk, valid), quiet, rate_hz)
     heading = heading_rate_deg_s(inputs, rate_hz)
     turn_list = turns(heading, rate_hz)
     turning = np.zeros(n, bool)
@@ -345,8 +345,10 @@ def _features(inputs: MotionInputs, rate_hz: float) -> _Features:
     walks = [lone_swing_window(int(p), quiet, rate_hz) for p in lone]
     keep = [not turning[seg].any() for seg in walks]  # a step of a turn is no walk
     lone = lone[np.asarray(keep, bool)] if lone.size else lone
-    for seg in (w for w, k in zip(walks, keep, strict=True) if k):  # a walk of one stride
-        gait_codes[seg] = np.where(gait_codes[seg] > 0, gait_codes[seg], CODE["walking"])
+    kept = [(w, r) for w, r, k in zip(walks, lone_running, keep, strict=True) if k]
+    for seg, run in kept:  # a walk or a run of one stride
+        code = CODE["running"] if run else CODE["walking"]
+        gait_codes[seg] = np.where(gait_codes[seg] > 0, gait_codes[seg], code)
     peaks = np.sort(np.concatenate([peaks, lone])).astype(int)
     gait = gait_codes > 0
     standing = (thigh <= UPRIGHT_MAX_DEG) & (shank <= SHANK_UPRIGHT_MAX_DEG) & quiet & ~gait

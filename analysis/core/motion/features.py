@@ -163,8 +163,24 @@ GAIT_MIN_STRIDES = 1
 #: mid-swing peak comes ~80 % into a ~1.1-s stride (Perry & Burnfield 2010): the window is a
 #: stride each way (the stance and swing before it; the swing's end, the stance through the
 #: other leg's swing and the next push-off after it), stopped short at quiet samples (a walk
-#: that starts or ends in standing). Its cadence is unknown, so it is never running.
+#: that starts or ends in standing). Its cadence is unknown: it is running only by the
+#: swing itself (LONE_RUN_MIN_RATE_RAD_S below).
 LONE_SWING_S = (1.1, 1.1)
+#: a lone swing is a running swing, whatever its window's asymmetry, when its peak rate
+#: reaches LONE_RUN_MIN_RATE_RAD_S and the knee's excursion over its window
+#: LONE_RUN_MIN_KNEE_RANGE_DEG, with the thigh's median inclination there below
+#: SEATED_MIN_DEG (upright). A lab's overground run or sprint crosses the capture volume in
+#: 1-2 s, one or two swings per leg: a lone swing, whose cadence is unknown. The knee flexes
+#: 90-130 deg in a running swing and ~60-65 in a walking one (Novacheck 1998, Gait Posture
+#: 7:77; Perry & Burnfield 2010); the shank's mid-swing rate is ~5-7 rad/s in walking
+#: (Aminian et al. 2002) and twice that running. The real short walks' lone swings: 6.3-7.6
+#: rad/s, 63-77 deg; the real 5 m/s run's swings: 11.5-12.5 rad/s, 120-130 deg; the real drop
+#: jumps' and rises' peaks 2.1-6.6 rad/s (docs/motion.md, "Lone running swings"). Both
+#: bounds between them (engineering). The window's asymmetry is not asked: around one
+#: running swing it is 0.07-0.47 on the real run (the backswing is fast too), and it is there
+#: to tell gait from symmetric pedalling, which neither bound nor the upright thigh lets in.
+LONE_RUN_MIN_RATE_RAD_S = 9.0
+LONE_RUN_MIN_KNEE_RANGE_DEG = 90.0
 #: cadence (steps/min) at or above which a stride is running: walking 100-130 (Perry &
 #: Burnfield 2010), distance running usually 150-200 and sprinting higher (Novacheck 1998,
 #: Gait Posture 7:77, reviews running); 145 is between them (engineering: fast walking reaches
@@ -558,17 +574,20 @@ def lone_swings(
     strides: tuple[np.ndarray, np.ndarray],
     quiet: np.ndarray,
     rate_hz: float,
-) -> np.ndarray:
+) -> tuple[np.ndarray, np.ndarray]:
     """The swing peaks of :func:`gait_strides` (``strides = (peaks, valid)``) that belong to
     no valid stride and look like one gait swing (:data:`LONE_SWING_S`: a fast, asymmetric
     shank rotation, the knee flexing :data:`GAIT_MIN_KNEE_RANGE_DEG`, the thigh upright;
-    Aminian et al. 2002's mid-swing peak). Upright: the thigh never reaches the seated zone
+    Aminian et al. 2002's mid-swing peak), and which of them are running swings
+    (:data:`LONE_RUN_MIN_RATE_RAD_S`: the rate and the knee's excursion of a run, the thigh's
+    median upright). Upright for a walking swing: the thigh never reaches the seated zone
     over the window (inclination below :data:`SEATED_MIN_DEG`). :data:`UPRIGHT_MAX_DEG` is
     too tight a bound for the largest inclination of a stride: a walking thigh swings 25-30 deg
     forward of vertical at the end of its swing (Perry & Burnfield 2010), and with the long
     axis' placement bias it reached 36-43 deg on the real walks with some cluster triads
-    (docs/motion.md), whereas a window that holds a rise or a sit reaches 65. Sample indices
-    (K,)."""
+    (docs/motion.md), whereas a window that holds a rise or a sit reaches 65; a sprinting
+    thigh swings further (hip flexion ~60-70 deg), hence the median for a running swing.
+    Returns ``(peaks (K,), running (K,) bool)``, sample indices in time order."""
     pk, valid = strides
     pk = np.asarray(pk, int)
     in_stride = np.zeros(pk.size, bool)
@@ -576,18 +595,28 @@ def lone_swings(
         in_stride[:-1] |= valid
         in_stride[1:] |= valid
     z = np.nan_to_num(np.asarray(z_rad_s, float), nan=0.0)
-    out = []
+    out, running = [], []
     for p in pk[~in_stride]:  # loop over lone peaks
         seg = lone_swing_window(int(p), quiet, rate_hz)
         k = np.asarray(knee_deg[seg], float)
         k = k[np.isfinite(k)]
         th = np.asarray(thigh_deg[seg], float)
-        upright = bool(np.isfinite(th).any()) and np.nanmax(th) < SEATED_MIN_DEG
+        th = th[np.isfinite(th)]
+        k_range = float(np.ptp(k)) if k.size else 0.0
+        run = bool(
+            th.size
+            and np.median(th) < SEATED_MIN_DEG
+            and z[p] >= LONE_RUN_MIN_RATE_RAD_S
+            and k_range >= LONE_RUN_MIN_KNEE_RANGE_DEG
+        )
+        upright = bool(th.size) and float(np.max(th)) < SEATED_MIN_DEG
         denom = float(np.sum(np.abs(z[seg]) ** 3))
         skew = float(np.sum(z[seg] ** 3)) / denom if denom > 0 else 0.0
-        if upright and k.size and np.ptp(k) >= GAIT_MIN_KNEE_RANGE_DEG and skew >= MIN_SWING_SKEW:
+        walk = upright and k_range >= GAIT_MIN_KNEE_RANGE_DEG and skew >= MIN_SWING_SKEW
+        if run or walk:
             out.append(int(p))
-    return np.asarray(out, int)
+            running.append(run)
+    return np.asarray(out, int), np.asarray(running, bool)
 
 
 def gait_labels(pk, valid, dt, n, rate_hz):

@@ -179,6 +179,31 @@ def test_running_strides_use_the_running_prior_and_are_flagged():
     np.testing.assert_allclose(wrap_deg(leg.theta - d.value_deg), knee, atol=0.5)
 
 
+@pytest.mark.parametrize("start_s", [0.0, 0.2])
+def test_a_run_of_one_swing_is_running_and_reads_its_minimum(start_s):
+    # a sprint across a lab's capture volume: one swing of this leg, no stride around it
+    t = start_s + np.arange(int(1.0 * RATE)) / RATE
+    hip, knee = gait(t, cadence_hz=1.4, low_deg=DE.RUN_EXTENSION_DEG, excursion_deg=100.0)
+    leg = Leg(1.5 * hip, knee, seed=6)
+    tl = leg.timeline()
+    assert len(tl.events["swing_peak_s"]) == 1
+    assert tl.mask("running").mean() > 0.9, tl.summary()
+    d = leg.auto()
+    assert d.rule == "gait-extension:running" and not d.confident
+    (e,) = [e for e in d.evidence if e.rule == d.rule]
+    assert e.n == 1 and "1 of them lone swings" in e.detail
+    np.testing.assert_allclose(wrap_deg(leg.theta - d.value_deg), knee, atol=0.5)
+
+
+def test_a_lone_walking_swing_is_not_running():
+    # the same single swing at walking speed: the knee moves 58 deg, the shank ~5 rad/s
+    t = np.arange(int(1.4 * RATE)) / RATE
+    hip, knee = gait(t, cadence_hz=0.9)
+    tl = Leg(hip, knee, seed=6).timeline()
+    assert len(tl.events["swing_peak_s"]) == 1
+    assert tl.mask("walking").any() and not tl.mask("running").any(), tl.summary()
+
+
 def test_squats_are_not_gait_most_extended_posture_is_flagged():
     t = np.arange(int(12 * RATE)) / RATE
     knee = 45.0 - 45.0 * np.cos(2 * np.pi * 0.4 * t)  # 0-90 deg, no pause at the top
