@@ -396,11 +396,14 @@ def _imu_datum(res, segments: PairedSegments, time_s, options: MethodOptions, wh
     orientation's for the upright gate (:mod:`analysis.core.kinematics.vertical`,
     :mod:`analysis.core.datum.resolve`); ``time_s`` the samples' times (s)."""
     s, rate, geom = segments, segments.rate_hz, segments.geometry
+    accelerometers = s.acc_thigh_m_s2 is not None and s.acc_shank_m_s2 is not None
+    # with accelerometers, stillness is theirs: the orientation's vertical gives directions only
     tilt = vertical_from_orientations(
-        s.d_g_a, s.d_g_b, (0.0, 0.0, 1.0), rate, "orientation (Earth Z up)"
-    )
+        s.d_g_a, s.d_g_b, (0.0, 0.0, 1.0), rate, "orientation (Earth Z up)",
+        quiet_test=not accelerometers,
+    )  # fmt: skip
     vert = tilt
-    if s.acc_thigh_m_s2 is not None and s.acc_shank_m_s2 is not None:
+    if accelerometers:
         vert = vertical_from_accelerometers(
             s.acc_thigh_m_s2, s.acc_shank_m_s2, s.gyro_thigh_rad_s, s.gyro_shank_rad_s, rate
         )

@@ -447,19 +447,22 @@ def _lone_swing_minima(theta_deg: np.ndarray, timeline: MotionTimeline, label: s
     """Minimum angle (deg) around each swing peak labelled ``label`` that is in no stride of
     :func:`_stride_minima` (neither interval to a neighbouring peak wholly ``label``): over
     :data:`LONE_RUN_HALF_WINDOW_S` either side of the peak, inside its run of ``label``."""
-    th = unwrapped(theta_deg)
     rate = timeline.rate_hz
     pk = np.round(np.asarray(timeline.events.get("swing_peak_s", ()), float) * rate).astype(int)
-    pk = pk[(pk >= 0) & (pk < th.size)]
+    pk = pk[(pk >= 0) & (pk < np.size(theta_deg))]
     mask = timeline.mask(label)
     in_stride = np.zeros(pk.size, bool)
     for k, (a, b) in enumerate(zip(pk[:-1], pk[1:], strict=True)):  # loop over strides
         if mask[a : b + 1].all():
             in_stride[k] = in_stride[k + 1] = True
+    lone = pk[~in_stride & mask[pk]]
+    if lone.size == 0:  # the usual case: no unwrapping of a long recording for nothing
+        return np.zeros(0)
+    th = unwrapped(theta_deg)
     half = int(round(LONE_RUN_HALF_WINDOW_S * rate))
     starts, ends = true_runs(mask)
     mins = []
-    for p in pk[~in_stride & mask[pk]]:  # loop over lone swings
+    for p in lone:  # loop over lone swings
         r = int(np.searchsorted(starts, p, side="right")) - 1
         seg = th[max(p - half, int(starts[r])) : min(p + half + 1, int(ends[r]))]
         if np.isfinite(seg).any():

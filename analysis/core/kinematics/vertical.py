@@ -166,17 +166,33 @@ def _window(rate_hz: float) -> int:
 
 
 def vertical_from_orientations(
-    d_g_a: np.ndarray, d_g_b: np.ndarray, up_g: np.ndarray, rate_hz: float, source: str
+    d_g_a: np.ndarray,
+    d_g_b: np.ndarray,
+    up_g: np.ndarray,
+    rate_hz: float,
+    source: str,
+    *,
+    quiet_test: bool = True,
 ) -> Vertical:
     """The vertical ``up_g`` (G) in each sensor frame through the orientations, ``D^T up_g``.
 
     Markers: exact at every frame (the triad orientation in the lab). Quiet where each
     segment's vertical moves by less than :data:`QUIET_MAX_TILT_DEG` RMS over a
     :data:`QUIET_WINDOW_S` window. d_g_a, d_g_b : (N, 3, 3) sensor -> G; up_g : (3,).
+    ``quiet_test=False`` skips that test and declares no sample quiet (``quiet`` all False),
+    for a caller that takes stillness from the accelerometers
+    (:func:`vertical_from_accelerometers`) and reads only the directions here.
+
+    >>> d = np.broadcast_to(np.eye(3), (4, 3, 3))
+    >>> v = vertical_from_orientations(d, d, (0, 0, 1), 100.0, "lab", quiet_test=False)
+    >>> v.up_a[0].tolist(), bool(v.quiet.any())
+    ([0.0, 0.0, 1.0], False)
     """
     up = np.asarray(up_g, float) / np.linalg.norm(up_g)
     ua = np.einsum("kji,j->ki", np.asarray(d_g_a, float), up)
     ub = np.einsum("kji,j->ki", np.asarray(d_g_b, float), up)
+    if not quiet_test:
+        return Vertical(ua, ub, np.zeros(ua.shape[0], bool), float(rate_hz), source)
     quiet = (_window_tilt_spread_deg(ua, rate_hz) < QUIET_MAX_TILT_DEG) & (
         _window_tilt_spread_deg(ub, rate_hz) < QUIET_MAX_TILT_DEG
     )
