@@ -234,6 +234,34 @@ def test_a_seated_recording_with_a_rise_that_never_straightens_is_not_most_exten
     assert abs(err) <= d.uncertainty_deg  # taken as straight, it was 40 deg off at +-10.5
 
 
+def _motions():
+    """(name, Leg) of motions whose datum comes from each rule that reads the tilt vertical."""
+    t, hip, knee = _standing_then_gait()
+    yield "standing, then gait", Leg(hip, knee, seed=4)
+    t = np.arange(int(12 * RATE)) / RATE
+    k = np.where(t < 2.0, 0.0, 45.0 - 45.0 * np.cos(2 * np.pi * 0.4 * (t - 2.0)))
+    yield "standing, then squats", Leg(0.8 * k, k, seed=7)
+    t = np.arange(int(4 * RATE)) / RATE
+    w = np.clip(1.6 * np.sin(np.pi * np.clip((t - 1.0) / 2.0, 0, 1)) ** 2, 0, 1)
+    yield "a partial rise", Leg(90.0 - 45.0 * w, 90.0 - 50.0 * w, seed=11)
+
+
+@pytest.mark.parametrize("name", [m for m, _ in _motions()])
+def test_the_datum_reads_only_the_directions_of_its_tilt_vertical(name):
+    # with accelerometers the IMU path skips the tilt vertical's quiet test
+    # (vertical_from_orientations quiet_test=False): no rule may read that quiet
+    leg = dict(_motions())[name]
+    v, tl, geo = leg.vertical(), leg.timeline(), leg.geometry()
+    up = leg.lab.apply([0.0, 0.0, 1.0])
+    bare = V.vertical_from_orientations(leg.d_a, leg.d_b, up, RATE, "lab", quiet_test=False)
+    np.testing.assert_array_equal(bare.up_a, v.up_a)
+    assert v.quiet.any() and not bare.quiet.any()
+    a = D.auto_datum(D.DatumInputs(leg.theta, RATE, leg.axis_a, leg.axis_b, v, v, geo, tl))
+    b = D.auto_datum(D.DatumInputs(leg.theta, RATE, leg.axis_a, leg.axis_b, v, bare, geo, tl))
+    assert [e.as_dict() for e in a.evidence] == [e.as_dict() for e in b.evidence]
+    assert (a.rule, a.value_deg, a.uncertainty_deg) == (b.rule, b.value_deg, b.uncertainty_deg)
+
+
 def test_no_evidence_keeps_the_paper_datum_with_a_warning():
     t = np.arange(int(6 * RATE)) / RATE
     knee = 60.0 + 10.0 * np.sin(2 * np.pi * 0.5 * t)  # seated knee swings, no geometry
