@@ -55,6 +55,7 @@ __all__ = [
     "BOUNDARY_S",
     "OPENSIM_UP",
     "read_leg_trials",
+    "both_leg_trial_tables",
     "annotation_table",
     "annotation_codes",
     "label_agreement",
@@ -131,6 +132,15 @@ def read_leg_trials(path: str | Path) -> pd.DataFrame:
     space-separated, ``static`` a standing trial's file name in the folder or empty)."""
     df = pd.read_csv(path, dtype=str, keep_default_na=False)
     return df
+
+
+def both_leg_trial_tables(repo_root: str | Path) -> pd.DataFrame:
+    """The leg-trials of :data:`LEG_TRIALS_CSV` and then :data:`OTHER_TRIADS_CSV` under
+    ``repo_root``, in one table (:func:`read_leg_trials`; the robustness, single-cycle and
+    short-run checks run every triad of both)."""
+    root = Path(repo_root)
+    tables = [read_leg_trials(root / LEG_TRIALS_CSV), read_leg_trials(root / OTHER_TRIADS_CSV)]
+    return pd.concat(tables, ignore_index=True)
 
 
 def annotation_table(shared_root: str | Path, trials: pd.DataFrame) -> pd.DataFrame:

@@ -58,11 +58,9 @@ from analysis.core.motion.features import (  # noqa: E402
 from analysis.errors import InputError, exit_status  # noqa: E402
 from analysis.evaluate import (  # noqa: E402
     ANNOTATION_CSV,
-    LEG_TRIALS_CSV,
     OPENSIM_UP,
-    OTHER_TRIADS_CSV,
+    both_leg_trial_tables,
     cropped,
-    read_leg_trials,
     single_cycles,
     virtual_imus,
 )
@@ -174,10 +172,7 @@ def main(argv: list[str] | None = None) -> int:
     def body() -> None:
         if not args.shared.is_dir():
             raise InputError(str(args.shared), "real-data folder not found (../shared/realdata)")
-        table = pd.concat(
-            [read_leg_trials(ROOT / LEG_TRIALS_CSV), read_leg_trials(ROOT / OTHER_TRIADS_CSV)],
-            ignore_index=True,
-        )
+        table = both_leg_trial_tables(ROOT)
         rows = list(table.itertuples(index=False))
         windows = pd.read_csv(ROOT / ANNOTATION_CSV)
         ax = shank_axes(args.shared, rows)

@@ -25,20 +25,15 @@ import pytest
 
 from analysis.evaluate import (
     ANNOTATION_CSV,
-    LEG_TRIALS_CSV,
-    OTHER_TRIADS_CSV,
+    both_leg_trial_tables,
     cropped,
     evaluate_leg_trial,
-    read_leg_trials,
 )
 from tests.test_realdata_motion import REPO, SHARED
 from tests.test_realdata_motion import pytestmark as pytestmark  # the same real-data skip
 
 TRIAL = "run0500cms"
-RUNS = pd.concat(
-    [read_leg_trials(REPO / LEG_TRIALS_CSV), read_leg_trials(REPO / OTHER_TRIADS_CSV)],
-    ignore_index=True,
-)
+RUNS = both_leg_trial_tables(REPO)
 RUNS = RUNS[RUNS.trial == TRIAL].reset_index(drop=True)
 WINDOWS = pd.read_csv(REPO / ANNOTATION_CSV)
 WINDOWS = WINDOWS[WINDOWS.trial == TRIAL]

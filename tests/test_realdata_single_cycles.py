@@ -23,20 +23,15 @@ import pytest
 
 from analysis.evaluate import (
     ANNOTATION_CSV,
-    LEG_TRIALS_CSV,
-    OTHER_TRIADS_CSV,
+    both_leg_trial_tables,
     cropped,
     evaluate_leg_trial,
-    read_leg_trials,
     single_cycles,
 )
 from tests.test_realdata_motion import REPO, SHARED
 from tests.test_realdata_motion import pytestmark as pytestmark  # the same real-data skip
 
-TRIALS = pd.concat(
-    [read_leg_trials(REPO / LEG_TRIALS_CSV), read_leg_trials(REPO / OTHER_TRIADS_CSV)],
-    ignore_index=True,
-)
+TRIALS = both_leg_trial_tables(REPO)
 WINDOWS = pd.read_csv(REPO / ANNOTATION_CSV)
 
 
