@@ -426,13 +426,19 @@ def standing_datum(
     )
 
 
+def _swing_peak_samples(timeline: MotionTimeline, n: int) -> np.ndarray:
+    """Sample indices of the timeline's swing peaks (``events["swing_peak_s"]``, s) that lie
+    in ``range(n)``, in time order."""
+    rate = timeline.rate_hz
+    pk = np.round(np.asarray(timeline.events.get("swing_peak_s", ()), float) * rate).astype(int)
+    return pk[(pk >= 0) & (pk < n)]
+
+
 def _stride_minima(theta_deg: np.ndarray, timeline: MotionTimeline, *labels: str):
     """(minimum angle, cadence) of each stride between consecutive swing peaks whose samples
     are all labelled one of ``labels``."""
     th = unwrapped(theta_deg)
-    rate = timeline.rate_hz
-    pk = np.round(np.asarray(timeline.events.get("swing_peak_s", ()), float) * rate).astype(int)
-    pk = pk[(pk >= 0) & (pk < th.size)]
+    pk = _swing_peak_samples(timeline, th.size)
     mask = timeline.mask(*labels)
     cad = timeline.cadence_spm if timeline.cadence_spm is not None else np.full(th.size, np.nan)
     mins, cads = [], []
@@ -448,8 +454,7 @@ def _lone_swing_minima(theta_deg: np.ndarray, timeline: MotionTimeline, label: s
     :func:`_stride_minima` (neither interval to a neighbouring peak wholly ``label``): over
     :data:`LONE_RUN_HALF_WINDOW_S` either side of the peak, inside its run of ``label``."""
     rate = timeline.rate_hz
-    pk = np.round(np.asarray(timeline.events.get("swing_peak_s", ()), float) * rate).astype(int)
-    pk = pk[(pk >= 0) & (pk < np.size(theta_deg))]
+    pk = _swing_peak_samples(timeline, np.size(theta_deg))
     mask = timeline.mask(label)
     in_stride = np.zeros(pk.size, bool)
     for k, (a, b) in enumerate(zip(pk[:-1], pk[1:], strict=True)):  # loop over strides
