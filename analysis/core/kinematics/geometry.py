@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from analysis.core.kinematics.filtering import butter_zero_phase_sos, lowpass_runs, lowpassed_pair
+from analysis.core.kinematics.filtering import lowpassed_pair
 from analysis.core.kinematics.linalg import gemv, mv
 from analysis.core.kinematics.rotations import skew
 from analysis.errors import AxisError
@@ -223,8 +223,8 @@ def geometry_from_accelerometers(
         if lp is None or not lp.is_lowpass(lowpass_hz, rate_hz):
             lp = lowpassed_pair(gyro_a_rad_s, gyro_b_rad_s, lowpass_hz, rate_hz)
         gyro_a_rad_s, gyro_b_rad_s = lp.thigh, lp.shank
-        sos = butter_zero_phase_sos(min(float(lowpass_hz), 0.4 * float(rate_hz)), rate_hz, 2)
-        acc_a_m_s2, acc_b_m_s2 = (lowpass_runs(x, sos) for x in (acc_a_m_s2, acc_b_m_s2))
+        acc = lowpassed_pair(acc_a_m_s2, acc_b_m_s2, lowpass_hz, rate_hz)
+        acc_a_m_s2, acc_b_m_s2 = acc.thigh, acc.shank
     rows = fit_rows(np.shape(gyro_a_rad_s)[0], ACC_GEOMETRY_MAX_SAMPLES)
     pick = slice(None) if rows is None else rows
     mats = []
