@@ -351,10 +351,10 @@ def _features(inputs: MotionInputs, rate_hz: float) -> _Features:
         gait_codes[seg] = np.where(gait_codes[seg] > 0, gait_codes[seg], code)
     peaks = np.sort(np.concatenate([peaks, lone])).astype(int)
     gait = gait_codes > 0
-    standing = (thigh <= UPRIGHT_MAX_DEG) & (shank <= SHANK_UPRIGHT_MAX_DEG) & quiet & ~gait
-    standing = _min_runs(standing, win_samples(MIN_QUIET_UPRIGHT_S, rate_hz))
+    upright = (thigh <= UPRIGHT_MAX_DEG) & (shank <= SHANK_UPRIGHT_MAX_DEG) & ~gait
+    standing = _min_runs(upright & quiet, win_samples(MIN_QUIET_UPRIGHT_S, rate_hz))
     seated = (thigh >= SEATED_MIN_DEG) & (shank <= SEATED_MAX_SHANK_DEG) & slow & ~gait
-    slow_upright = (thigh <= UPRIGHT_MAX_DEG) & (shank <= SHANK_UPRIGHT_MAX_DEG) & slow & ~gait
+    slow_upright = upright & slow
     first = geom_axes[:2]
     rest = (standing, seated, slow_upright)
     la, lb, note = _long_axes(inputs, gait, strides, rest, rate_hz, geom_axes)
