@@ -298,6 +298,11 @@ _NEEDS = {
 }
 
 
+def _needs_magnetometer(options: MethodOptions) -> bool:
+    """Whether ``options.orientation`` uses the magnetometers (:data:`_NEEDS`)."""
+    return _NEEDS[options.orientation].get("mag", False)
+
+
 def angle_from_recording(
     rec: ImuRecording,
     thigh: str,
@@ -370,10 +375,13 @@ def angle_from_imu(
         day = angle_from_long_opal(path, thigh, shank, options)
         if day is not None:
             return day
-    rec = read_imu(path, [thigh, shank], columns=columns, rate_hz=rate_hz)
+    # a magnetometer is read only for the orientation option that uses it (an hour of two
+    # Opal sensors: 22 MB and a sixth of the reading time less)
+    kw = {"columns": columns, "rate_hz": rate_hz, "magnetometer": _needs_magnetometer(options)}
+    rec = read_imu(path, [thigh, shank], **kw)
     static = None
     if options.static_path is not None:
-        static = read_imu(options.static_path, [thigh, shank], columns=columns, rate_hz=rate_hz)
+        static = read_imu(options.static_path, [thigh, shank], **kw)
     return angle_from_recording(rec, thigh, shank, options, source=str(path), static=static)
 
 
@@ -417,7 +425,9 @@ def angle_from_long_opal(
             raise InputError("--thigh/--shank", f"sensor {thigh!r} {why}")
         static, standing = None, None
         if options.static_path is not None:
-            static = read_imu(options.static_path, [thigh, shank])
+            static = read_imu(
+                options.static_path, [thigh, shank], magnetometer=_needs_magnetometer(options)
+            )
             sa, sb = _pick(static.sensors, (thigh, shank), str(options.static_path))
             standing = StaticRecording(sa, sb, where=str(options.static_path))
         day = flexion_from_pieces(

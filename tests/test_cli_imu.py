@@ -124,6 +124,39 @@ def test_apdm_csv_and_opal_agree(leg, tmp_path):
     assert meta2["inputs"]["format"] == "apdm-h5"
 
 
+def test_an_opal_magnetometer_is_read_only_for_the_9d_orientation(leg, tmp_path, capsys):
+    """The onboard orientation does not read the magnetometers (a damaged one does not refuse
+    the file and the angle is the undamaged file's); ``--orientation vqf-offline``, which uses
+    them, names the damaged dataset in a one-line error (exit 2)."""
+    import h5py
+
+    trs, _ = leg
+    h5 = _opal_walk(trs, tmp_path / "walk.h5")
+    args = ["--imu", h5, "--thigh", "Right Thigh", "--shank", "Right Shank"]
+    df, _ = _run(args, tmp_path / "a.csv")
+    with h5py.File(h5, "r+") as f:
+        del f["Sensors/12/Magnetometer"]
+        f["Sensors/12/Magnetometer"] = np.zeros((5, 3))
+    df2, _ = _run(args, tmp_path / "b.csv")
+    pd.testing.assert_frame_equal(df2, df)
+    capsys.readouterr()
+    assert (
+        main(
+            [
+                "angle",
+                *map(str, args),
+                "--orientation",
+                "vqf-offline",
+                "--out",
+                str(tmp_path / "c.csv"),
+            ]
+        )
+        == 2
+    )
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Sensors/12/Magnetometer" in err, err
+
+
 def test_plain_table_with_a_column_map_and_raw_orientation(leg, tmp_path):
     trs, theta = leg
     cols, vals = ["t"], [trs["thigh"].time_s]

@@ -156,8 +156,11 @@ def _looks_c3d(p: Path, head: bytes) -> bool:
 
 
 # ----------------------------------------------------------------------------- per format
-def _opal(p: Path, names, notes) -> tuple[dict, dict, str]:
-    sensors = read_opal(p) if names is None else read_opal(p, labels=names, notes=notes)
+def _opal(p: Path, names, notes, magnetometer: bool) -> tuple[dict, dict, str]:
+    if names is None:
+        sensors = read_opal(p)
+    else:
+        sensors = read_opal(p, labels=names, notes=notes, magnetometer=magnetometer)
     for n in names or ():
         if n not in sensors:
             raise InputError(
@@ -268,11 +271,15 @@ def read_imu(
     columns: str | Path | Mapping | None = None,
     notes: list[str] | None = None,
     rate_hz: float | None = None,
+    magnetometer: bool = True,
 ) -> ImuRecording:
     """Read an IMU recording (module docstring): a multi-sensor file (Opal ``.h5``, APDM
     CSV, OpenSim ``.sto`` tables, a C3D file's analog IMU channels, a BIDS-Motion
     ``_motion.tsv``, a plain table with a column map ``columns``) or one Xsens export. ``names``: the sensors asked for (None:
     every sensor). ``rate_hz`` overrides an Xsens file's sample rate (used there only).
+    ``magnetometer=False``: an Opal file's magnetometers are not read (``mag_ut`` None; for a
+    caller whose orientation option does not use them, as the onboard one; with ``names``
+    only); the table formats keep theirs, read with the other columns.
     Notes are appended to ``notes`` and kept in :attr:`ImuRecording.notes`. Bad input is a
     one-line InputError naming the file or ``file:field``."""
     p = check_input_file(path)
@@ -285,7 +292,7 @@ def read_imu(
             f"{p}:rate_hz", f"applies to Xsens exports only; a {fmt} file states its own times"
         )
     if fmt == "apdm-h5":
-        series, info, clock = _opal(p, names, notes)
+        series, info, clock = _opal(p, names, notes, magnetometer)
     elif fmt == "xsens-txt":
         series, info, clock = _xsens_one(p, names, notes, rate_hz)
     elif fmt == "apdm-csv":

@@ -256,7 +256,7 @@ def _orientation_checked(p: Path, f, sid: str, has_processed: bool, time_us, sig
 
 
 def read_opal(
-    path: str | Path, labels=None, *, notes: list[str] | None = None
+    path: str | Path, labels=None, *, notes: list[str] | None = None, magnetometer: bool = True
 ) -> dict[str, OpalSensor]:
     """Read the sensors of an APDM Opal v5 HDF5 file (architecture "Opal HDF5").
 
@@ -273,7 +273,9 @@ def read_opal(
     case-insensitive label. The other sensors are not read, so a damaged or unlabelled
     sensor the user did not ask for cannot refuse the file. A sensor read by name may lack
     ``Sample Rate`` (then the Time steps give it, with a note) and ``Magnetometer``
-    (``mag_ut`` None; only the 9D orientation option needs it). Notes go to ``notes`` and
+    (``mag_ut`` None; only the 9D orientation option needs it); ``magnetometer=False`` does not
+    read the sensors' magnetometers at all (``mag_ut`` None, for a caller whose orientation
+    option does not use them; with ``labels`` only: the whole file is read strictly). Notes go to ``notes`` and
     are emitted as :class:`~analysis.io._common.ReadWarning`. Timestamps are returned as
     recorded; check them with :func:`validate_timestamps`.
     """
@@ -294,7 +296,9 @@ def read_opal(
             for name in dict.fromkeys(str(x) for x in labels):
                 sid = _resolve(p, known, name)
                 if sid is not None:
-                    out[name] = _read_named_sensor(p, f, sid, known[sid], has_processed, notes)
+                    out[name] = _read_named_sensor(
+                        p, f, sid, known[sid], has_processed, notes, magnetometer
+                    )
             return out
         out: dict[str, OpalSensor] = {}
         for sid in ids:
@@ -395,15 +399,18 @@ def _named_rate(p: Path, f, sid: str, time_us: np.ndarray, notes: list[str]) -> 
 
 
 def _read_named_sensor(
-    p: Path, f, sid: str, label: str, has_processed: bool, notes: list
+    p: Path, f, sid: str, label: str, has_processed: bool, notes: list, magnetometer: bool = True
 ) -> OpalSensor:
     """One sensor asked for by name: as :func:`_read_sensor`, with the lenient label (``""``:
-    none, the ID stands for it), rate and magnetometer of :func:`read_opal`."""
+    none, the ID stands for it), rate and magnetometer of :func:`read_opal` (``magnetometer``
+    False: not read, ``mag_ut`` None)."""
     base = f"/Sensors/{sid}"
     time_us = _read_ds(p, f, f"{base}/Time", None, "time")
     sig = {}
     for name, attr, nc in _SIGNALS:
-        if name == "Magnetometer" and f"{base}/{name}" not in f:
+        if name == "Magnetometer" and not magnetometer:
+            sig[attr] = None
+        elif name == "Magnetometer" and f"{base}/{name}" not in f:
             read_note(notes, f"{p}:{base}/{name}", "absent (no 9D orientation from this file)")
             sig[attr] = None
         else:

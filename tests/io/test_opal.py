@@ -371,6 +371,29 @@ def test_named_read_missing_rate_and_magnetometer(good):
     assert "Sample Rate: absent or invalid; 128 Hz from Time" in notes[1]
 
 
+def test_named_read_without_magnetometers(good):
+    """``magnetometer=False`` leaves the magnetometers unread (``mag_ut`` None, no note) and
+    the other signals as read by default; a damaged magnetometer then cannot refuse the file."""
+    full = read_opal(good, labels=["Right Thigh", "Right Shank"])
+    _edit(good, lambda h: h["Sensors/1234/Magnetometer"].attrs.create("x", 1))  # still valid
+    notes: list[str] = []
+    o = read_opal(good, labels=["Right Thigh", "Right Shank"], notes=notes, magnetometer=False)
+    assert notes == []
+    for name, s in o.items():
+        assert s.mag_ut is None and full[name].mag_ut is not None
+        for attr in ("time_us", "acc_m_s2", "gyro_rad_s", "quat_wxyz"):
+            np.testing.assert_array_equal(getattr(s, attr), getattr(full[name], attr))
+
+    def damage(h):
+        del h["Sensors/1234/Magnetometer"]
+        h["Sensors/1234/Magnetometer"] = np.zeros((7, 2))  # wrong shape and length
+
+    _edit(good, damage)
+    with pytest.raises(InputError, match="/Sensors/1234/Magnetometer: must have shape"):
+        read_opal(good, labels=["Right Thigh"])
+    assert read_opal(good, labels=["Right Thigh"], magnetometer=False)["Right Thigh"].mag_ut is None
+
+
 def test_named_read_ambiguous_label_and_unlabelled_sensor(good):
     _edit(
         good,
