@@ -65,6 +65,8 @@ __all__ = [
     "butter_zero_phase_sos",
     "zero_phase_response",
     "lowpass_runs",
+    "clamped_cutoff_hz",
+    "lowpass",
     "LowpassedPair",
     "lowpassed_pair",
     "filter_markers",
@@ -167,6 +169,26 @@ def lowpass_runs(x: np.ndarray, sos: np.ndarray, min_run: int = 3) -> np.ndarray
     return out
 
 
+def clamped_cutoff_hz(cutoff_hz: float, rate_hz: float) -> float:
+    """The design cutoff (Hz) of the features' low-passes: ``cutoff_hz``, at most 0.4 of
+    ``rate_hz`` (a low rate keeps a filter below its Nyquist frequency).
+
+    >>> clamped_cutoff_hz(6.0, 100.0), clamped_cutoff_hz(6.0, 10.0)
+    (6.0, 4.0)
+    """
+    return min(float(cutoff_hz), 0.4 * float(rate_hz))
+
+
+def lowpass(x: np.ndarray, cutoff_hz: float, rate_hz: float) -> np.ndarray:
+    """``x`` (N, ...) through the zero-phase 2nd-order (per pass) Butterworth low-pass at
+    :func:`clamped_cutoff_hz` (:func:`butter_zero_phase_sos`, -3 dB there after both passes),
+    run by run of finite rows (:func:`lowpass_runs`): the one low-pass of the motion
+    features, the swing rate of the sign rules and the handedness check (section 3.3 filter
+    design; docs/motion.md)."""
+    cut = clamped_cutoff_hz(cutoff_hz, rate_hz)
+    return lowpass_runs(x, butter_zero_phase_sos(cut, float(rate_hz), order=2))
+
+
 @dataclass(frozen=True)
 class LowpassedPair:
     """The thigh's and the shank's (N, ...) series low-passed alike by :func:`lowpassed_pair`,
@@ -191,19 +213,16 @@ class LowpassedPair:
         >>> lp.is_lowpass(6.0, 100.0), lp.is_lowpass(5.0, 100.0), lp.is_lowpass(6.0, 128.0)
         (True, False, False)
         """
-        cut = min(float(cutoff_hz), 0.4 * float(rate_hz))
+        cut = clamped_cutoff_hz(cutoff_hz, rate_hz)
         return self.cutoff_hz == cut and self.rate_hz == float(rate_hz)
 
 
 def lowpassed_pair(thigh, shank, cutoff_hz: float, rate_hz: float) -> LowpassedPair:
-    """Both series through the zero-phase 2nd-order (per pass) Butterworth low-pass at
-    ``cutoff_hz`` (at most 0.4 of ``rate_hz``; :func:`butter_zero_phase_sos`), run by run of
-    finite rows (:func:`lowpass_runs`): the low-pass that the motion classes' features and the
-    accelerometer joint geometry apply (section 3.3 filter design; docs/motion.md)."""
-    rate = float(rate_hz)
-    cut = min(float(cutoff_hz), 0.4 * rate)
-    sos = butter_zero_phase_sos(cut, rate, order=2)
-    return LowpassedPair(cut, rate, lowpass_runs(thigh, sos), lowpass_runs(shank, sos))
+    """Both series through :func:`lowpass` at ``cutoff_hz``: the low-pass that the motion
+    classes' features and the accelerometer joint geometry apply (section 3.3 filter design;
+    docs/motion.md)."""
+    cut, rate = clamped_cutoff_hz(cutoff_hz, rate_hz), float(rate_hz)
+    return LowpassedPair(cut, rate, lowpass(thigh, cut, rate), lowpass(shank, cut, rate))
 
 
 def filter_markers(

@@ -46,6 +46,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from analysis.core.kinematics.filtering import lowpass
 from analysis.core.kinematics.linalg import finite_rows
 from analysis.core.kinematics.segments import PairedSegments
 from analysis.core.kinematics.vertical import G_M_S2, MIN_QUIET_UPRIGHT_S
@@ -74,7 +75,6 @@ from analysis.core.motion.features import (
     label_runs,
     lone_swing_window,
     lone_swings,
-    lowpass,
     lowpassed_gyros,
     mean_vertical_axes,
     posture_passages,

@@ -18,12 +18,7 @@ import numpy as np
 from scipy.ndimage import maximum_filter1d, minimum_filter1d, uniform_filter1d
 from scipy.signal import find_peaks
 
-from analysis.core.kinematics.filtering import (
-    LowpassedPair,
-    butter_zero_phase_sos,
-    lowpass_runs,
-    lowpassed_pair,
-)
+from analysis.core.kinematics.filtering import LowpassedPair, lowpass, lowpassed_pair
 from analysis.core.kinematics.linalg import row_norms
 from analysis.core.kinematics.vertical import (
     G_M_S2,
@@ -350,12 +345,6 @@ class MotionInputs:
 
 
 # ------------------------------------------------------------------------------ helpers
-def lowpass(x: np.ndarray, cutoff_hz: float, rate_hz: float) -> np.ndarray:
-    """Zero-phase 2nd-order Butterworth per run of finite rows (at most 0.4 of the rate)."""
-    cut = min(float(cutoff_hz), 0.4 * float(rate_hz))
-    return lowpass_runs(x, butter_zero_phase_sos(cut, float(rate_hz), order=2))
-
-
 def win_samples(seconds: float, rate_hz: float) -> int:
     return max(1, int(round(seconds * rate_hz)))
 

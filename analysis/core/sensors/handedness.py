@@ -42,7 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from analysis.core.kinematics.filtering import butter_zero_phase_sos, lowpass_runs
+from analysis.core.kinematics.filtering import butter_zero_phase_sos, lowpass, lowpass_runs
 from analysis.core.kinematics.vertical import G_M_S2
 
 __all__ = [
@@ -123,8 +123,7 @@ def check_handedness(
     uniform clock at ``rate_hz``, are of a right-handed frame (module docstring)."""
     f = np.asarray(acc_m_s2, float)
     w = np.asarray(gyro_rad_s, float)
-    cut = min(FORCE_LOWPASS_HZ, 0.4 * float(rate_hz))
-    f = lowpass_runs(f, butter_zero_phase_sos(cut, float(rate_hz), order=2))
+    f = lowpass(f, FORCE_LOWPASS_HZ, rate_hz)
     step = int(float(rate_hz) // CHECK_RATE_HZ)
     if step >= 2:  # an analog clock (1-2 kHz): the check at about CHECK_RATE_HZ
         sos = butter_zero_phase_sos(0.4 * float(rate_hz) / step, float(rate_hz), order=2)

@@ -40,7 +40,7 @@ from numpy.lib.stride_tricks import sliding_window_view
 from scipy.signal import find_peaks
 
 from analysis.core.axis.pca import MIN_SAMPLES
-from analysis.core.kinematics.filtering import butter_zero_phase_sos, lowpass_runs
+from analysis.core.kinematics.filtering import lowpass
 from analysis.core.kinematics.rotations import circular_median_deg, wrap_deg
 from analysis.core.motion.classify import MotionTimeline
 from analysis.core.motion.features import (
@@ -162,11 +162,10 @@ def shank_rate_about_right(
     ``y_k = -gyro_B_k . a_B`` (a flexion-positive axis points left, so ``-a`` points right;
     positive ``y`` = the foot swinging forward), zero-phase Butterworth at
     :data:`SWING_LOWPASS_HZ` (2nd order per pass, at most 0.4 of the rate), run by run of
-    finite samples (:func:`analysis.core.kinematics.filtering.lowpass_runs`); NaN where the gyroscope is.
+    finite samples (:func:`analysis.core.kinematics.filtering.lowpass`); NaN where the gyroscope is.
     """
     y = -(np.asarray(gyro_b_rad_s, float) @ np.asarray(axis_b, float))
-    cutoff = min(SWING_LOWPASS_HZ, 0.4 * float(rate_hz))
-    return lowpass_runs(y, butter_zero_phase_sos(cutoff, float(rate_hz), order=2))
+    return lowpass(y, SWING_LOWPASS_HZ, rate_hz)
 
 
 def swing_peak_level(speed_rad_s: np.ndarray, rate_hz: float) -> tuple[np.ndarray, float]:
