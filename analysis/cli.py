@@ -334,10 +334,41 @@ def _inputs(args: argparse.Namespace) -> str:
         if form == "files" and given:
             raise InputError(flag, "not with --thigh-imu/--shank-imu (each file is one sensor)")
         if form != "files" and not given:
-            raise InputError(flag, "required")
+            raise InputError(flag, "required" + _offered(args, form, flag))
     if args.rate_hz is not None and not args.rate_hz > 0:
         raise InputError("--rate-hz", f"must be > 0, got {args.rate_hz}")
     return form
+
+
+#: at most this many of a file's marker labels or sensor names are listed by :func:`_offered`
+OFFERED_MAX = 40
+
+
+def _offered(args: argparse.Namespace, form: str, flag: str) -> str:
+    """What a missing ``--thigh``/``--shank`` could name, for its one-line error: the marker
+    labels of ``--markers`` or the sensor names of ``--imu`` (at most :data:`OFFERED_MAX`);
+    empty for the other forms, or when the file cannot be read (its own error then comes
+    once the flag is given)."""
+    seg = flag[2:]
+    if form not in ("markers", "imu"):
+        return ""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ReadWarning)  # said when the file is read for use
+            if form == "markers":
+                from analysis.io.markers import read_markers  # on use (analysis/angle.py)
+
+                names = list(read_markers(args.markers).labels)
+            else:
+                from analysis.io.imu import imu_sensor_names
+
+                names = imu_sensor_names(args.imu, columns=args.columns)
+    except InputError:
+        return ""
+    what = f"three {seg} markers M1,M2,M3" if form == "markers" else f"the {seg} sensor's name"
+    shown = ", ".join(names[:OFFERED_MAX])
+    more = f", ... ({len(names) - OFFERED_MAX} more)" if len(names) > OFFERED_MAX else ""
+    return f": {what}; {Path(args.markers or args.imu).name} has {shown or '(none)'}{more}"
 
 
 def _triads(args: argparse.Namespace) -> tuple[list[str], list[str]]:

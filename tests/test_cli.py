@@ -193,6 +193,22 @@ def test_unknown_label_lists_available(trc_file, tmp_path):
     _assert_bad(proc, "XX9", "available", "T1", "KNEE")
 
 
+def test_a_missing_triad_lists_the_files_markers(trc_file, tmp_path):
+    """Without --thigh (or --shank) the one-line error says what to give and lists the
+    markers the file has; a file that cannot be read lists nothing (its error comes when the
+    triads are given)."""
+    path, _ = trc_file
+    proc = run_cli("angle", "--markers", path, "--shank", "S1,S2,S3", "--out", tmp_path / "o.csv")
+    _assert_bad(proc, "--thigh: required: three thigh markers", "leg.trc has T1, T2, T3, S1")
+    proc = run_cli("angle", "--markers", path, "--thigh", "T1,T2,T3", "--out", tmp_path / "o.csv")
+    _assert_bad(proc, "--shank: required: three shank markers", "KNEE")
+    bad = tmp_path / "bad.trc"
+    bad.write_text("not a trc\n")
+    proc = run_cli("angle", "--markers", bad, "--out", tmp_path / "o.csv")
+    _assert_bad(proc, "--thigh: required")
+    assert "has" not in proc.stderr
+
+
 def test_bad_triad_spec(trc_file, tmp_path):
     path, _ = trc_file
     proc = run_cli(
@@ -359,6 +375,15 @@ def test_imu_cli_end_to_end_with_opal_file(tmp_path):
         "angle", "--imu", g, "--thigh", "Right Thigh", "--shank", "Right Shank", "--out", out
     )
     _assert_bad(bad, "Right Shank", "orientation")
+
+
+def test_imu_cli_missing_sensor_name_lists_the_sensors(tmp_path):
+    from analysis.io.opal import write_opal
+
+    recs, _ = _imu_records()
+    f = write_opal(tmp_path / "trial_opal.h5", recs)
+    proc = run_cli("angle", "--imu", f, "--thigh", "Right Thigh", "--out", tmp_path / "o.csv")
+    _assert_bad(proc, "--shank: required: the shank sensor's name", "Right Shank (")
 
 
 def test_imu_cli_sensor_by_id_in_a_file_with_an_unlabelled_damaged_sensor(tmp_path):
