@@ -41,21 +41,10 @@ pytestmark = [
 TRIALS = read_leg_trials(REPO / LEG_TRIALS_CSV)
 CASES = [(r.trial, r.leg, path) for r in TRIALS.itertuples() for path in ("markers", "imu")]
 
-#: (trial, leg, path, bound) -> why it does not hold yet
-KNOWN_GAPS: dict[tuple[str, str, str, str], str] = {
-    (
-        "STSAsym1",
-        "r",
-        "markers",
-        "labels",
-    ): "88 %: 98 of the 266 scored seated samples are rising or lowering: the right thigh turns on the seat while the trunk leans before seat-off and after touch-down, so the passages start before the pelvis leaves the seat (the annotation's rise starts at seat-off)",
-    (
-        "STSAsym1",
-        "r",
-        "imu",
-        "labels",
-    ): "88 %: as on the marker path (the same 98 seated samples)",
-}
+#: (trial, leg, path, bound) -> why it does not hold yet. Empty since the passages stopped
+#: extending into a seat on the thigh's motion (the right leg of STSAsym1 was 88 % on both
+#: paths: its thigh turns on the seat with the trunk before seat-off; docs/motion.md)
+KNOWN_GAPS: dict[tuple[str, str, str, str], str] = {}
 
 
 @functools.cache

@@ -796,7 +796,8 @@ def posture_passages(
     datum: its excursion only); ``gait`` (N,) bool samples of gait bouts; ``turning`` (N,) bool
     samples of turns, or None. A passage with gait samples is none of them; the others are
     extended into their dwells while the thigh or the knee turns faster than
-    :data:`MOVING_DEG_S`, but not into gait or a turn (a TUG's last turn precedes its sit).
+    :data:`MOVING_DEG_S` (into a seated dwell: while the knee does), but not into gait or a
+    turn (a TUG's last turn precedes its sit).
     ``pitch_deg`` (:func:`sagittal_pitch_deg`), when given, measures a transition's thigh
     change free of the long axis' placement bias (else ``thigh_deg`` does). ``shank_deg`` (N,)
     the shank's inclination, when given, keeps a deep squat's bottom from a seat. Returns masks ``seated``, ``upright`` (dwells) and one per passage
@@ -807,7 +808,8 @@ def posture_passages(
     dps = float(rate_hz)
     knee_lp = lowpass(np.asarray(knee_deg, float)[:, None], POSTURE_LOWPASS_HZ, rate_hz)[:, 0]
     thigh_moving = np.abs(np.gradient(np.nan_to_num(thigh_deg))) * dps >= MOVING_DEG_S
-    moving = thigh_moving | (np.abs(np.gradient(np.nan_to_num(knee_lp))) * dps >= MOVING_DEG_S)
+    knee_moving = np.abs(np.gradient(np.nan_to_num(knee_lp))) * dps >= MOVING_DEG_S
+    moving = thigh_moving | knee_moving
     # a pause shorter than MOVING_BRIDGE_S (seat-off, the bottom of a squat) is still moving
     bridge = win_samples(MOVING_BRIDGE_S, rate_hz)
     # ... but to tell a movement that comes to rest from one that never does (pedalling),
@@ -815,6 +817,7 @@ def posture_passages(
     # legs rest for 0.2-0.3 s)
     resting = ~maximum_filter1d(moving, win_samples(UPRIGHT_MIN_REST_S, rate_hz), mode="nearest")
     moving = maximum_filter1d(moving, bridge, mode="nearest")
+    knee_moving = maximum_filter1d(knee_moving, bridge, mode="nearest")
     thigh_slow = np.abs(np.gradient(np.nan_to_num(thigh_deg))) * dps < SIT_STILL_DEG_S
     st, en, kind = _zones(thigh_deg, thigh_slow, rate_hz, shank_deg)
     for s, e, k in zip(st, en, kind, strict=True):
@@ -828,6 +831,13 @@ def posture_passages(
         cap = win_samples(MAX_PASSAGE_S / 2, rate_hz)
         seat = _dwell_limits(p0, p1, (st, en, kind), cap, cap)
         a, b, bounded = _extend(p0, p1, moving & ~barrier, seat)
+        if "S" in (before, after):
+            # into a seat only the knee's motion extends it: a seated thigh turns with the
+            # pelvis while the trunk leans before seat-off and after touch-down (the
+            # flexion-momentum phase, Schenkman et al. 1990), the knee extends at seat-off
+            a_knee, b_knee, _ = _extend(p0, p1, knee_moving & ~barrier, seat)
+            a = a_knee if before == "S" else a
+            b = b_knee if after == "S" else b
         if not bounded and before == "U" and after == "U":
             a, b, bounded = _extend(p0, p1, ~resting & ~barrier, seat)
         # a transition from or to a seat may stop at half of its dwell (a seated thigh moves
