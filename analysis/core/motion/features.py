@@ -766,7 +766,12 @@ def _passage_label(p, ext, thigh, knee, rate_hz) -> str:
         inside = np.asarray(thigh[p0:p1], float)
         if not (np.isfinite(t0).any() and np.isfinite(t1).any() and np.isfinite(inside).any()):
             return ""
-        rise = min(np.nanmedian(t0), np.nanmedian(t1)) - np.nanmin(inside)
+        # the rise from each seat, sign-free: ``thigh`` may be the signed pitch, whose sign
+        # is the knee axis' (the inclination's upright is its minimum, the pitch's either end)
+        rise = min(
+            np.nanmax(np.abs(inside - np.nanmedian(t0))),
+            np.nanmax(np.abs(inside - np.nanmedian(t1))),
+        )
         return "rise-and-sit" if rise >= STS_MIN_THIGH_CHANGE_DEG else ""
     if before != "U" or after != "U":
         return ""
