@@ -376,7 +376,7 @@ def angle_from_imu(
         if day is not None:
             return day
     # a magnetometer is read only for the orientation option that uses it (an hour of two
-    # Opal sensors: 22 MB and a sixth of the reading time less)
+    # Opal sensors: 22 MB less to read and hold; README Speed)
     kw = {"columns": columns, "rate_hz": rate_hz, "magnetometer": _needs_magnetometer(options)}
     rec = read_imu(path, [thigh, shank], **kw)
     static = None

@@ -17,10 +17,10 @@ def _ramp(t, t0, t1, a, b):
 
 def test_a_rise_starts_when_the_knee_moves_not_when_the_seated_thigh_turns():
     """Seated (thigh 88 deg from vertical, knee 95 deg), the trunk leans forward and the thigh
-    turns with the pelvis on the seat (12 deg and back over 2.0-2.6 s, up to 60 deg/s) while
+    turns with the pelvis on the seat (12 deg and back over 2.0-2.6 s, up to 63 deg/s) while
     the knee holds; seat-off at 2.6 s (knee and thigh extend together), standing from 3.6 s.
     The sit-to-stand begins at seat-off: the thigh's turn on the seat is still sitting. (Until
-    the passages extended into a seat on the knee's motion alone it began at 2.0 s, as the
+    the passages extended into a seat on the knee's motion alone it began at 1.88 s, as the
     real STSAsym1 right leg's did; docs/motion.md.)"""
     t = np.arange(0.0, 6.0, 1.0 / RATE_HZ)
     lean = 12.0 * np.sin(np.pi * np.clip((t - 2.0) / 0.6, 0.0, 1.0)) ** 2
