@@ -703,20 +703,21 @@ def _passages(st, en, kind) -> list[tuple[int, int, str, str]]:
 
 
 def _extend(
-    start: int, end: int, moving: np.ndarray, limits: tuple[int, int]
+    start: int, end: int, moving: tuple[np.ndarray, np.ndarray], limits: tuple[int, int]
 ) -> tuple[int, int, bool]:
-    """A passage extended into its dwells while the thigh or the knee is moving (at most
-    ``limits = (before, after)`` samples each way), and whether it stopped at a still sample
-    or at half of a dwell at both ends (a movement that never stops within its limit, e.g.
-    pedalling between no dwells, is no transition)."""
+    """A passage extended into its dwells while ``moving = (before, after)`` (N,) bool says
+    the segments move on that side (at most ``limits = (before, after)`` samples each way),
+    and whether it stopped at a still sample or at half of a dwell at both ends (a movement
+    that never stops within its limit, e.g. pedalling between no dwells, is no transition)."""
+    before, after = moving
     a0 = max(0, start - limits[0])
-    still = np.nonzero(~moving[a0:start])[0]
+    still = np.nonzero(~before[a0:start])[0]
     a = a0 + int(still[-1]) + 1 if still.size else a0
     found = bool(still.size) or a0 == 0
-    b1 = min(moving.size, end + limits[1])
-    still = np.nonzero(~moving[end:b1])[0]
+    b1 = min(after.size, end + limits[1])
+    still = np.nonzero(~after[end:b1])[0]
     b = end + int(still[0]) if still.size else b1
-    return a, b, found and (bool(still.size) or b1 == moving.size)
+    return a, b, found and (bool(still.size) or b1 == after.size)
 
 
 def _dwell_limits(p0: int, p1: int, zones, cap: int, upright: int) -> tuple[int, int]:
@@ -829,22 +830,24 @@ def posture_passages(
         if k in ("S", "U"):
             masks["seated" if k == "S" else "upright"][s:e] = True
     barrier = gait if turning is None else gait | turning
+    into_other, into_seat = moving & ~barrier, knee_moving & ~barrier
+    until_rest = ~resting & ~barrier
     out = []
     for p0, p1, before, after in _passages(st, en, kind):
         if gait[p0:p1].any():
             continue
         cap = win_samples(MAX_PASSAGE_S / 2, rate_hz)
         seat = _dwell_limits(p0, p1, (st, en, kind), cap, cap)
-        a, b, bounded = _extend(p0, p1, moving & ~barrier, seat)
-        if "S" in (before, after):
-            # into a seat only the knee's motion extends it: a seated thigh turns with the
-            # pelvis while the trunk leans before seat-off and after touch-down (the
-            # flexion-momentum phase, Schenkman et al. 1990), the knee extends at seat-off
-            a_knee, b_knee, _ = _extend(p0, p1, knee_moving & ~barrier, seat)
-            a = a_knee if before == "S" else a
-            b = b_knee if after == "S" else b
+        # into a seat only the knee's motion extends it: a seated thigh turns with the pelvis
+        # while the trunk leans before seat-off and after touch-down (the flexion-momentum
+        # phase, Schenkman et al. 1990), the knee extends at seat-off
+        side = (
+            into_seat if before == "S" else into_other,
+            into_seat if after == "S" else into_other,
+        )
+        a, b, bounded = _extend(p0, p1, side, seat)
         if not bounded and before == "U" and after == "U":
-            a, b, bounded = _extend(p0, p1, ~resting & ~barrier, seat)
+            a, b, bounded = _extend(p0, p1, (until_rest, until_rest), seat)
         # a transition from or to a seat may stop at half of its dwell (a seated thigh moves
         # with the trunk); anything else must come to rest (pedalling never does)
         bounded = bounded or ("S" in (before, after) and seat != (cap, cap))
@@ -945,9 +948,9 @@ def jump_mask(takeoff, landing, quiet, rate_hz) -> np.ndarray:
     """Jump windows: each flight extended back from take-off and on from landing to the
     nearest quiet sample, at most :data:`JUMP_MARGIN_S` (countermovement, landing, recovery)."""
     mask = np.zeros(quiet.size, bool)
-    lim = win_samples(JUMP_MARGIN_S, rate_hz)
+    lim, moving = win_samples(JUMP_MARGIN_S, rate_hz), ~np.asarray(quiet, bool)
     for a, b in zip(takeoff, landing, strict=True):  # loop over flights
-        a, b, _ = _extend(int(a), int(b), ~quiet, (lim, lim))
+        a, b, _ = _extend(int(a), int(b), (moving, moving), (lim, lim))
         mask[a:b] = True
     return mask
 
