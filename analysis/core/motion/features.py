@@ -813,7 +813,8 @@ def posture_passages(
     masks = {k: np.zeros(n, bool) for k in ("seated", "upright", *LABELS[6:9])}
     dps = float(rate_hz)
     knee_lp = lowpass(np.asarray(knee_deg, float)[:, None], POSTURE_LOWPASS_HZ, rate_hz)[:, 0]
-    thigh_moving = np.abs(np.gradient(np.nan_to_num(thigh_deg))) * dps >= MOVING_DEG_S
+    thigh_rate = np.abs(np.gradient(np.nan_to_num(thigh_deg))) * dps  # deg/s
+    thigh_moving = thigh_rate >= MOVING_DEG_S
     knee_moving = np.abs(np.gradient(np.nan_to_num(knee_lp))) * dps >= MOVING_DEG_S
     moving = thigh_moving | knee_moving
     # a pause shorter than MOVING_BRIDGE_S (seat-off, the bottom of a squat) is still moving
@@ -824,7 +825,7 @@ def posture_passages(
     resting = ~maximum_filter1d(moving, win_samples(UPRIGHT_MIN_REST_S, rate_hz), mode="nearest")
     moving = maximum_filter1d(moving, bridge, mode="nearest")
     knee_moving = maximum_filter1d(knee_moving, bridge, mode="nearest")
-    thigh_slow = np.abs(np.gradient(np.nan_to_num(thigh_deg))) * dps < SIT_STILL_DEG_S
+    thigh_slow = thigh_rate < SIT_STILL_DEG_S
     st, en, kind = _zones(thigh_deg, thigh_slow, rate_hz, shank_deg)
     for s, e, k in zip(st, en, kind, strict=True):
         if k in ("S", "U"):
